@@ -1,0 +1,28 @@
+# Two commands do all setup on a fresh machine:
+#   make demo   - replays the bundled demo recording and writes the report to out/demo
+#   make test   - runs the test suite
+# Each creates the virtual environment .venv (Python 3.11, packages from PyPI) when missing.
+VENV ?= .venv
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+export ROS_DOMAIN_ID ?= 57
+export MPLBACKEND := Agg
+
+.PHONY: demo test bench env
+
+$(VENV)/.installed: requirements.txt setup.py
+	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install -q --disable-pip-version-check -r requirements.txt
+	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
+	touch $@
+
+env: $(VENV)/.installed
+
+demo: $(VENV)/.installed
+	$(VENV)/bin/rollover-monitor replay bags/demo --out out/demo
+
+test: $(VENV)/.installed
+	$(VENV)/bin/python -m pytest -q test
+
+bench: $(VENV)/.installed
+	for b in bench/bench_*.py; do $(VENV)/bin/python $$b || exit 1; done
