@@ -1,0 +1,194 @@
+"""Impact laws for the contact changes C (wheel face) and E (ROPS), thesis section 5.3.2.
+
+An impact law is an object with a `name` and `apply(ctx) -> ImpactOutcome`. The model
+holds one law per impact, so a law can be swapped or refitted by name. All laws broadcast
+over numpy arrays (one entry per scenario).
+
+Sign convention of the elastic factor (the thesis uses two, see docs/physics.md):
+`ke` in [0, 1], chapter 6's reading. ke = 0 is the hard impact: the angular momentum about
+the new contact is conserved with the full cm velocity (eq. 2.10). ke = 1 is elastic: the
+ground-normal component of the cm velocity is reversed before the balance (eq. 5.17-5.19).
+In between, the normal component is scaled by (1 - 2 ke). Chapter 5's k_e relates as
+k_e(chapter 5) = 1 - 2 ke (+1 inelastic, -1 elastic).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rollover_monitor.physics.geometry import cross
+
+
+@dataclass
+class ImpactContext:
+    """State just before an impact. Vectors are world (x, y) pairs of arrays."""
+
+    mass: float
+    inertia_cm: float
+    omega: np.ndarray          # rad/s about the old pivot (positive = rolling downhill)
+    arm_old: tuple             # cm - old pivot
+    arm_new: tuple             # cm - new pivot
+    normal: tuple              # ground normal, out of the ground
+    tangent: tuple             # along the ground, downhill
+
+    @property
+    def cm_velocity(self):
+        """v_cm = omega z x arm_old (rotation about the old pivot)."""
+        return -self.omega * self.arm_old[1], self.omega * self.arm_old[0]
+
+    @property
+    def inertia_new(self):
+        return self.inertia_cm + self.mass * (self.arm_new[0] ** 2 + self.arm_new[1] ** 2)
+
+    @property
+    def inertia_old(self):
+        return self.inertia_cm + self.mass * (self.arm_old[0] ** 2 + self.arm_old[1] ** 2)
+
+    @property
+    def kinetic_energy(self):
+        return 0.5 * self.inertia_old * self.omega ** 2
+
+
+@dataclass
+class ImpactOutcome:
+    """State just after an impact: rotation about the new pivot and where the energy went."""
+
+    omega: np.ndarray                       # rad/s about the new pivot
+    losses: dict = field(default_factory=dict)  # ledger name -> J dissipated in the impact
+    sliding_energy: np.ndarray | float = 0.0    # J of translation kept as sliding along the ground
+    rops_energy: np.ndarray | float = 0.0       # J absorbed by the ROPS in this impact
+
+
+def _momentum_balance(ctx: ImpactContext, v):
+    """Angular velocity about the new pivot from L conserved about it (eq. 2.10 / 5.18)."""
+    L = ctx.inertia_cm * ctx.omega + ctx.mass * cross(ctx.arm_new, v)
+    return L / ctx.inertia_new
+
+
+@dataclass
+class HardImpact:
+    """Totally inelastic impact: angular momentum about the new contact conserved (eq. 2.10, 5.12-5.15).
+
+    The loss goes to `loss_name` (e.g. 'tyres' at C). With `rops=True` it counts as ROPS
+    energy, split with the ground by `ground_absorption` (eq. 5.38 with no translation).
+    """
+
+    loss_name: str = 'tyres'
+    rops: bool = False
+    ground_absorption: float | np.ndarray = 0.0
+    name: str = 'hard'
+
+    def apply(self, ctx: ImpactContext) -> ImpactOutcome:
+        omega = _momentum_balance(ctx, ctx.cm_velocity)
+        loss = ctx.kinetic_energy - 0.5 * ctx.inertia_new * omega ** 2
+        if not self.rops:
+            return ImpactOutcome(omega=omega, losses={self.loss_name: loss})
+        kg = np.asarray(self.ground_absorption, float)
+        return ImpactOutcome(omega=omega, losses={'rops': loss * (1 - kg), 'ground': loss * kg},
+                             rops_energy=loss * (1 - kg))
+
+
+@dataclass
+class ElasticTyreImpact:
+    """Wheel-face impact with tyre elasticity `ke` (eq. 5.16-5.22, chapter 6 convention).
+
+    The cm velocity keeps its component along the ground; its ground-normal component is
+    scaled by (1 - 2 ke) (ke = 0: hard, ke = 1: reversed) before the angular-momentum
+    balance about the new contact. The kinetic energy lost goes to 'tyres'. A combination
+    that would create energy (possible only for unusual geometry) is capped at no loss.
+    """
+
+    ke: float | np.ndarray = 0.9
+    name: str = 'tyre_elasticity'
+
+    def apply(self, ctx: ImpactContext) -> ImpactOutcome:
+        ke = np.asarray(self.ke, float)
+        v = ctx.cm_velocity
+        vn = v[0] * ctx.normal[0] + v[1] * ctx.normal[1]
+        scale = -2.0 * ke * vn
+        v_after = (v[0] + scale * ctx.normal[0], v[1] + scale * ctx.normal[1])
+        omega = _momentum_balance(ctx, v_after)
+        ke_before = ctx.kinetic_energy
+        ke_after = 0.5 * ctx.inertia_new * omega ** 2
+        capped = ke_after > ke_before
+        if np.any(capped):
+            omega = np.where(capped, np.sign(omega) * np.sqrt(2 * ke_before / ctx.inertia_new), omega)
+            ke_after = np.where(capped, ke_before, ke_after)
+        return ImpactOutcome(omega=omega, losses={'tyres': ke_before - ke_after})
+
+
+@dataclass
+class SlidingRopsImpact:
+    """ROPS impact with translation and Coulomb friction (the thesis' mixed model, eq. 5.25-5.38).
+
+    Physical reading of eq. 5.27-5.30 taken here: the ROPS point receives a normal impulse
+    that stops its motion into the ground (no bounce) and a tangential friction impulse
+    bounded by `mu` times the normal one. If that bound suffices the ROPS point sticks and
+    the law equals the hard impact (eq. 2.10); otherwise the ROPS slides and the tractor
+    keeps a translation along the ground. The kinetic energy lost in the impulse is the
+    energy absorbed at the contact: a share `ground_absorption` (k_g) goes to the ground,
+    the rest to the ROPS (eq. 5.38). After the impact the tractor rotates about the ROPS
+    point with the post-impact angular velocity; the remaining translational energy
+    (eq. 5.30) is booked as 'sliding' and dissipated by ground friction while the ROPS
+    slides (it is not absorbed by the ROPS).
+    """
+
+    mu: float | np.ndarray = 0.5
+    ground_absorption: float | np.ndarray = 0.0
+    name: str = 'rops_sliding'
+
+    def apply(self, ctx: ImpactContext) -> ImpactOutcome:
+        m, Ic = ctx.mass, ctx.inertia_cm
+        mu = np.asarray(self.mu, float)
+        kg = np.asarray(self.ground_absorption, float)
+        v = ctx.cm_velocity
+        r = (-ctx.arm_new[0], -ctx.arm_new[1])        # cm -> contact point
+        n, t = ctx.normal, ctx.tangent
+        w = ctx.omega
+        u = (v[0] - w * r[1], v[1] + w * r[0])       # contact point velocity
+        un = u[0] * n[0] + u[1] * n[1]
+        ut = u[0] * t[0] + u[1] * t[1]
+        # Contact velocity change per unit impulse along n and t (Delassus matrix).
+        rn, rt = cross(r, n), cross(r, t)
+        k_nn = 1 / m + rn * rn / Ic
+        k_tt = 1 / m + rt * rt / Ic
+        k_nt = rn * rt / Ic
+        det = k_nn * k_tt - k_nt * k_nt
+        pn_stick = (-un * k_tt + ut * k_nt) / det
+        pt_stick = (-ut * k_nn + un * k_nt) / det
+        sticks = np.abs(pt_stick) <= mu * pn_stick
+        direction = np.sign(pt_stick)
+        pn_slide = -un / (k_nn + k_nt * direction * mu)
+        pn = np.where(sticks, pn_stick, pn_slide)
+        pt = np.where(sticks, pt_stick, direction * mu * pn_slide)
+        px, py = pn * n[0] + pt * t[0], pn * n[1] + pt * t[1]
+        vx, vy = v[0] + px / m, v[1] + py / m
+        omega = w + cross(r, (px, py)) / Ic
+        ke_before = ctx.kinetic_energy
+        ke_after = 0.5 * m * (vx * vx + vy * vy) + 0.5 * Ic * omega ** 2
+        impact_loss = ke_before - ke_after
+        ke_rot = 0.5 * ctx.inertia_new * omega ** 2
+        over = ke_rot > ke_after
+        if np.any(over):   # rotation about the contact cannot carry more than the body has
+            omega = np.where(over, np.sign(omega) * np.sqrt(2 * ke_after / ctx.inertia_new), omega)
+            ke_rot = np.where(over, ke_after, ke_rot)
+        sliding = ke_after - ke_rot
+        return ImpactOutcome(omega=omega,
+                             losses={'rops': impact_loss * (1 - kg), 'ground': impact_loss * kg,
+                                     'sliding': sliding},
+                             sliding_energy=sliding, rops_energy=impact_loss * (1 - kg))
+
+
+def hard_rops(ground_absorption=0.0) -> HardImpact:
+    """The hard ROPS impact of the inelastic and elastic cases of Table 6.2."""
+    return HardImpact(loss_name='rops', rops=True, ground_absorption=ground_absorption, name='hard_rops')
+
+
+IMPACT_LAWS = {
+    'hard': lambda tractor: HardImpact(),
+    'tyre_elasticity': lambda tractor: ElasticTyreImpact(ke=tractor.impact.tyre_elasticity),
+    'hard_rops': lambda tractor: hard_rops(tractor.impact.ground_absorption),
+    'rops_sliding': lambda tractor: SlidingRopsImpact(mu=tractor.impact.rops_friction,
+                                                      ground_absorption=tractor.impact.ground_absorption),
+}

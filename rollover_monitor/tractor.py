@@ -1,0 +1,233 @@
+"""The tractor description: one validated YAML schema used by every part of the package.
+
+SI units throughout. The tractor uses REP-103 axes (x forward, y left, z up); the planar
+lateral-rollover model uses the cross-section frame of the thesis' Table 6.1: origin at
+the lower outer wheel edge on the side the tractor rolls onto, x inward, y up.
+
+`load_tractor(path)` validates every field and raises `TractorFileError` naming the file
+and the field at the first problem. Nothing should start on a bad file.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from rollover_monitor.errors import TractorFileError
+
+_TOP_KEYS = {'name', 'mass', 'roll_inertia_cm', 'wheel_radius', 'track', 'wheelbase', 'cm_height',
+             'cm_to_rear_axle', 'planar', 'rops', 'impact'}
+_PLANAR_KEYS = ('lower_wheel_edge', 'upper_wheel_edge', 'rops_impact', 'cm')
+_ROPS_KEYS = {'reference_mass', 'overall_width', 'impact_width', 'reversible_driver_position',
+              'certified_side_energy'}
+_IMPACT_KEYS = {'tyre_elasticity', 'rops_friction', 'ground_absorption'}
+
+
+@dataclass(frozen=True)
+class RopsData:
+    """OECD Code 6 data of the protective structure (thesis chapter 1)."""
+
+    reference_mass: float          # kg, M
+    overall_width: float           # m, B: minimum overall width of the tractor
+    impact_width: float            # m, B6: ROPS width between the right and left impact points
+    reversible_driver_position: bool
+    certified_side_energy: float | None  # J, rating from a test report, if any
+
+
+@dataclass(frozen=True)
+class ImpactCoefficients:
+    """Coefficients of the impact laws (docs/physics.md)."""
+
+    tyre_elasticity: float     # ke in [0, 1], 0 = hard wheel impact, 1 = elastic
+    rops_friction: float       # Coulomb coefficient ROPS-ground (>= 0)
+    ground_absorption: float   # kg in [0, 1]
+
+
+@dataclass(frozen=True)
+class Tractor:
+    """A validated tractor description. Points are (x, y) in the Table 6.1 frame, metres."""
+
+    name: str
+    mass: float
+    roll_inertia_cm: float
+    wheel_radius: float
+    track: float
+    wheelbase: float
+    cm_height: float
+    cm_to_rear_axle: float | None
+    lower_wheel_edge: np.ndarray
+    upper_wheel_edge: np.ndarray
+    rops_impact: np.ndarray
+    cm: np.ndarray
+    rops: RopsData
+    impact: ImpactCoefficients
+    source: str = field(default='<memory>', compare=False)
+
+    @property
+    def contact_points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """P1, P2, P3: the successive centres of rotation of phases B, D, F."""
+        return self.lower_wheel_edge, self.upper_wheel_edge, self.rops_impact
+
+    def inertia_about(self, point) -> float:
+        """Moment of inertia about a body point (parallel axes, eq. 2.11)."""
+        d = np.asarray(point, dtype=float) - self.cm
+        return float(self.roll_inertia_cm + self.mass * (d @ d))
+
+    @property
+    def static_tip_angle(self) -> float:
+        """Tilt (rad, from upright on flat ground) at which the cm passes over P1."""
+        d = self.cm - self.lower_wheel_edge
+        return math.atan2(d[0], d[1])
+
+    def with_impact(self, **coefficients) -> 'Tractor':
+        """A copy with some impact coefficients replaced (validated)."""
+        imp = replace(self.impact, **coefficients)
+        _check_impact(imp, self.source)
+        return replace(self, impact=imp)
+
+
+def _fail(path, fieldname, problem):
+    raise TractorFileError(path, fieldname, problem)
+
+
+def _number(data, key, path, prefix='', positive=True, allow_zero=False, optional=False):
+    name = prefix + key
+    if key not in data or data[key] is None:
+        if optional:
+            return None
+        _fail(path, name, 'missing')
+    value = data[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(path, name, f'must be a number, got {value!r}')
+    value = float(value)
+    if not math.isfinite(value):
+        _fail(path, name, f'must be finite, got {value}')
+    if positive and (value < 0 or (value == 0 and not allow_zero)):
+        _fail(path, name, f'must be {"non-negative" if allow_zero else "positive"}, got {value}')
+    return value
+
+
+def _point(data, key, path):
+    name = 'planar.' + key
+    if key not in data or data[key] is None:
+        _fail(path, name, 'missing')
+    value = data[key]
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        _fail(path, name, f'must be a list [x, y] in metres, got {value!r}')
+    out = []
+    for i, v in enumerate(value):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+            _fail(path, f'{name}[{i}]', f'must be a finite number, got {v!r}')
+        out.append(float(v))
+    return np.array(out)
+
+
+def _unknown(data, allowed, path, prefix=''):
+    for key in data:
+        if key not in allowed:
+            _fail(path, prefix + str(key), 'unknown field (check the spelling; see config/thesis_tractor.yaml)')
+
+
+def _section(data, key, path):
+    if key not in data or data[key] is None:
+        _fail(path, key, 'missing section')
+    if not isinstance(data[key], dict):
+        _fail(path, key, 'must be a mapping')
+    return data[key]
+
+
+def _check_impact(imp: ImpactCoefficients, path):
+    if not 0.0 <= imp.tyre_elasticity <= 1.0:
+        _fail(path, 'impact.tyre_elasticity', f'must be within [0, 1], got {imp.tyre_elasticity}')
+    if not 0.0 <= imp.ground_absorption <= 1.0:
+        _fail(path, 'impact.ground_absorption', f'must be within [0, 1], got {imp.ground_absorption}')
+    if not (imp.rops_friction >= 0.0 and math.isfinite(imp.rops_friction)):
+        _fail(path, 'impact.rops_friction', f'must be non-negative, got {imp.rops_friction}')
+
+
+def tractor_from_dict(data, path='<memory>') -> Tractor:
+    """Validate a parsed YAML mapping and build a `Tractor`."""
+    if not isinstance(data, dict):
+        _fail(path, '<top>', 'the file must hold a YAML mapping of tractor fields')
+    _unknown(data, _TOP_KEYS, path)
+    name = data.get('name', Path(str(path)).stem)
+    if not isinstance(name, str) or not name:
+        _fail(path, 'name', 'must be a non-empty string')
+    mass = _number(data, 'mass', path)
+    inertia = _number(data, 'roll_inertia_cm', path)
+    wheel_radius = _number(data, 'wheel_radius', path)
+    track = _number(data, 'track', path)
+    wheelbase = _number(data, 'wheelbase', path)
+    cm_height = _number(data, 'cm_height', path)
+    cm_rear = _number(data, 'cm_to_rear_axle', path, optional=True)
+    if cm_rear is not None and not 0.0 < cm_rear < wheelbase:
+        _fail(path, 'cm_to_rear_axle', f'cm must lie between the axles (0 < {cm_rear} < wheelbase {wheelbase})')
+
+    planar = _section(data, 'planar', path)
+    _unknown(planar, set(_PLANAR_KEYS), path, 'planar.')
+    p1, p2, p3, cm = (_point(planar, k, path) for k in _PLANAR_KEYS)
+    if p2[1] <= p1[1]:
+        _fail(path, 'planar.upper_wheel_edge', 'must lie above the lower wheel edge')
+    if abs((p2[1] - p1[1]) - 2.0 * wheel_radius) > 0.05:
+        _fail(path, 'planar.upper_wheel_edge',
+              f'height above the lower edge ({p2[1] - p1[1]:.3f} m) must equal 2 x wheel_radius '
+              f'({2 * wheel_radius:.3f} m) within 0.05 m')
+    if p3[1] <= p2[1]:
+        _fail(path, 'planar.rops_impact', 'must lie above the upper wheel edge')
+    if cm[1] <= p1[1]:
+        _fail(path, 'planar.cm', 'must lie above the lower wheel edge')
+    if abs(cm[1] - p1[1] - cm_height) > 0.05:
+        _fail(path, 'planar.cm', f'height {cm[1] - p1[1]:.3f} m disagrees with cm_height {cm_height:.3f} m')
+
+    rops = _section(data, 'rops', path)
+    _unknown(rops, _ROPS_KEYS, path, 'rops.')
+    overall_width = _number(rops, 'overall_width', path, 'rops.')
+    impact_width = _number(rops, 'impact_width', path, 'rops.')
+    if impact_width > overall_width:
+        _fail(path, 'rops.impact_width', f'B6 = {impact_width} m cannot exceed the overall width B = {overall_width} m')
+    # Support polygon, cross-section: the cm must lie between the two wheel faces, and
+    # longitudinally between the axles (checked above).
+    if not p1[0] < cm[0] < p1[0] + overall_width:
+        _fail(path, 'planar.cm', f'x = {cm[0]} m lies outside the support polygon (0 .. overall_width {overall_width} m)')
+    if not p1[0] <= p3[0] < p1[0] + overall_width / 2:
+        _fail(path, 'planar.rops_impact', 'x must lie between the wheel face and the tractor centre line')
+    reversible = rops.get('reversible_driver_position', False)
+    if not isinstance(reversible, bool):
+        _fail(path, 'rops.reversible_driver_position', f'must be true or false, got {reversible!r}')
+    rops_data = RopsData(
+        reference_mass=_number(rops, 'reference_mass', path, 'rops.'),
+        overall_width=overall_width, impact_width=impact_width,
+        reversible_driver_position=reversible,
+        certified_side_energy=_number(rops, 'certified_side_energy', path, 'rops.', optional=True))
+    if rops_data.reference_mass < mass:
+        _fail(path, 'rops.reference_mass', f'must not be less than the tractor mass {mass} kg')
+
+    impact = _section(data, 'impact', path)
+    _unknown(impact, _IMPACT_KEYS, path, 'impact.')
+    imp = ImpactCoefficients(
+        tyre_elasticity=_number(impact, 'tyre_elasticity', path, 'impact.', allow_zero=True),
+        rops_friction=_number(impact, 'rops_friction', path, 'impact.', allow_zero=True),
+        ground_absorption=_number(impact, 'ground_absorption', path, 'impact.', allow_zero=True))
+    _check_impact(imp, path)
+
+    return Tractor(name=name, mass=mass, roll_inertia_cm=inertia, wheel_radius=wheel_radius, track=track,
+                   wheelbase=wheelbase, cm_height=cm_height, cm_to_rear_axle=cm_rear,
+                   lower_wheel_edge=p1, upper_wheel_edge=p2, rops_impact=p3, cm=cm,
+                   rops=rops_data, impact=imp, source=str(path))
+
+
+def load_tractor(path) -> Tractor:
+    """Read and validate a tractor YAML file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding='utf-8')
+    except OSError as exc:
+        raise TractorFileError(path, '<file>', f'cannot be read: {exc.strerror or exc}') from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise TractorFileError(path, '<file>', f'is not valid YAML: {exc}'.splitlines()[0]) from None
+    return tractor_from_dict(data, path)
