@@ -14,6 +14,8 @@ $(VENV)/.installed: requirements.txt setup.py
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --disable-pip-version-check -r requirements.txt
 	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
+	# setup.cfg puts the executables in lib/rollover_monitor (where ros2 run looks); link them into bin.
+	for f in $(VENV)/lib/rollover_monitor/*; do ln -sf "$$(realpath $$f)" $(VENV)/bin/; done
 	touch $@
 
 env: $(VENV)/.installed

@@ -22,7 +22,7 @@ _TOP_KEYS = {'name', 'mass', 'roll_inertia_cm', 'wheel_radius', 'track', 'wheelb
              'cm_to_rear_axle', 'planar', 'rops', 'impact'}
 _PLANAR_KEYS = ('lower_wheel_edge', 'upper_wheel_edge', 'rops_impact', 'cm')
 _ROPS_KEYS = {'reference_mass', 'overall_width', 'impact_width', 'reversible_driver_position',
-              'certified_side_energy'}
+              'certified_side_energy', 'maximum_permissible_mass'}
 _IMPACT_KEYS = {'tyre_elasticity', 'rops_friction', 'ground_absorption'}
 
 
@@ -35,6 +35,7 @@ class RopsData:
     impact_width: float            # m, B6: ROPS width between the right and left impact points
     reversible_driver_position: bool
     certified_side_energy: float | None  # J, rating from a test report, if any
+    maximum_permissible_mass: float | None = None  # kg, from the identification plate, if known
 
 
 @dataclass(frozen=True)
@@ -201,7 +202,8 @@ def tractor_from_dict(data, path='<memory>') -> Tractor:
         reference_mass=_number(rops, 'reference_mass', path, 'rops.'),
         overall_width=overall_width, impact_width=impact_width,
         reversible_driver_position=reversible,
-        certified_side_energy=_number(rops, 'certified_side_energy', path, 'rops.', optional=True))
+        certified_side_energy=_number(rops, 'certified_side_energy', path, 'rops.', optional=True),
+        maximum_permissible_mass=_number(rops, 'maximum_permissible_mass', path, 'rops.', optional=True))
     if rops_data.reference_mass < mass:
         _fail(path, 'rops.reference_mass', f'must not be less than the tractor mass {mass} kg')
 

@@ -1,0 +1,1 @@
+"""Plots (matplotlib, Agg backend): one module per figure family."""
