@@ -1,0 +1,116 @@
+"""Risk assessment at every update: margins, time to rollover, expected ROPS energy, level,
+and the speed advice for autonomous machines. Pure: plain floats in, a dataclass out."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from rollover_monitor.physics.model import RolloverModel
+from rollover_monitor.risk.levels import Level, LevelMachine, Thresholds
+from rollover_monitor.risk.rops_table import RopsEnergyTable
+from rollover_monitor.risk.stability import G, TipGeometry, effective_tilt
+from rollover_monitor.standards.oecd_code6 import rops_rating
+
+
+@dataclass(frozen=True)
+class SpeedAdvice:
+    """Speed limits for an autonomous machine (m/s)."""
+
+    max_speed: float = 3.0              # absolute ceiling when all is well
+    caution_factor: float = 0.6         # share of the ceiling at CAUTION
+    warning_speed: float = 0.5          # crawl speed at WARNING
+    turn_reserve_deg: float = 12.0      # tilt reserve kept when limiting speed in a turn
+    stop_on_fault: bool = True          # a machine that cannot see its tilt stops
+
+
+@dataclass
+class RiskFigures:
+    stamp_ns: int
+    side: str                    # 'right' or 'left': the side the tractor leans to
+    tilt_deg: float              # effective tilt towards that side (gravity + turn)
+    static_margin_deg: float     # degrees left before the cm passes over the tipping line
+    energy_margin_j: float       # potential barrier - rotational kinetic energy towards the tip
+    time_to_rollover_s: float    # inf when the current motion does not reach the tip
+    expected_rops_energy_j: float
+    rops_energy_ratio: float     # expected / ROPS rating
+    continuous_rolling: bool
+    level: Level
+    recommended_max_speed: float
+    stop_request: bool
+    reasons: list = field(default_factory=list)
+
+
+class RiskAssessor:
+    """Turns an estimate (roll, roll rate, speed, yaw rate) into risk figures and a level."""
+
+    def __init__(self, tractor, thresholds: Thresholds | None = None, advice: SpeedAdvice | None = None,
+                 model: RolloverModel | None = None):
+        self.tractor = tractor
+        self.geo = TipGeometry(tractor)
+        self.model = model or RolloverModel.preset(tractor, 'mixed')
+        self.table = RopsEnergyTable(self.model)
+        self.rating = rops_rating(tractor)
+        self.levels = LevelMachine(thresholds or Thresholds())
+        self.advice = advice or SpeedAdvice()
+
+    def reset(self) -> None:
+        self.levels.reset()
+
+    def assess(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
+               fault: bool = False, fault_reason: str = '') -> RiskFigures:
+        if fault:
+            level = self.levels.update(stamp_ns, math.nan, math.nan, math.nan, math.nan, True)
+            stop = self.advice.stop_on_fault
+            return RiskFigures(stamp_ns, '', math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, False,
+                               level, 0.0 if stop else self.advice.warning_speed, stop, [fault_reason or 'sensor fault'])
+        phi_eff, g_eff = effective_tilt(roll, speed, yaw_rate)
+        sign = 1.0 if phi_eff >= 0 else -1.0
+        tilt = abs(phi_eff)
+        rate = sign * roll_rate                      # positive: tipping further
+        margin = self.geo.tip_angle - tilt
+        barrier = self.geo.barrier(tilt, g_eff)
+        kinetic = self.geo.kinetic(rate)
+        energy_margin = barrier - kinetic
+        ttr = self.geo.time_to_tip(tilt, rate, g_eff)
+        slope = RopsEnergyTable.slope_of(roll, self.geo.tip_angle)
+        e_rops, continuous = self.table.lookup(slope, max(kinetic - barrier, 0.0))
+        ratio = e_rops / self.rating
+        level = self.levels.update(stamp_ns, math.degrees(margin), ttr, energy_margin, ratio, False)
+        reasons = self._reasons(math.degrees(margin), ttr, energy_margin, ratio)
+        vmax, stop = self._speed(level, roll, sign, yaw_rate)
+        return RiskFigures(stamp_ns, 'right' if sign > 0 else 'left', math.degrees(tilt), math.degrees(margin),
+                           energy_margin, ttr, e_rops, ratio, continuous, level, vmax, stop, reasons)
+
+    def _reasons(self, margin_deg, ttr, energy_margin, ratio):
+        th = self.levels.th
+        out = []
+        if margin_deg <= th.caution_margin_deg:
+            out.append(f'static margin {margin_deg:.1f} deg')
+        if ttr <= th.caution_ttr_s:
+            out.append(f'time to rollover {ttr:.2f} s')
+        if energy_margin <= 0:
+            out.append('kinetic energy exceeds the tipping barrier')
+        if ratio > th.caution_rops_ratio:
+            out.append(f'expected ROPS energy {ratio:.2f} x rating')
+        return out
+
+    def _speed(self, level, roll, sign, yaw_rate):
+        a = self.advice
+        if level >= Level.DANGER:
+            return 0.0, True
+        vmax = a.max_speed
+        if level == Level.WARNING:
+            vmax = min(vmax, a.warning_speed)
+        elif level == Level.CAUTION:
+            vmax = a.max_speed * a.caution_factor
+        # Keep the turn's centrifugal tilt within the reserve: g sin(roll) + v r <= g cos(roll) tan(allowed).
+        allowed = self.geo.tip_angle - math.radians(a.turn_reserve_deg)
+        if abs(yaw_rate) > 1e-3 and allowed > 0:
+            # The turn pushes towards the side opposite to its direction of rotation.
+            for side in (1.0, -1.0):
+                push = -side * yaw_rate   # centrifugal towards `side` per unit speed (v > 0)
+                if push <= 0:
+                    continue
+                room = G * math.cos(roll) * math.tan(allowed) - side * G * math.sin(roll)
+                vmax = min(vmax, max(room, 0.0) / push)
+        return max(vmax, 0.0), False

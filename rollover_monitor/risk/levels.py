@@ -1,0 +1,101 @@
+"""Graded warning levels with hysteresis and a minimum hold (timestamps only, no wall clock).
+
+OK < CAUTION < WARNING < DANGER are risk levels; SENSOR_FAULT means a required input is
+missing, stale or invalid, so no risk figure can be trusted. A level rises at once; it falls
+only after the figures have cleared the lower level's thresholds by the hysteresis band AND
+the current level has been held for `min_hold` seconds, so it does not flicker.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+
+
+class Level(IntEnum):
+    OK = 0
+    CAUTION = 1
+    WARNING = 2
+    DANGER = 3
+    SENSOR_FAULT = 4
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """When each level starts. Margins in degrees, times in seconds (defaults: config/monitor.yaml)."""
+
+    caution_margin_deg: float = 18.0
+    warning_margin_deg: float = 10.0
+    danger_margin_deg: float = 4.0
+    caution_ttr_s: float = 3.0
+    warning_ttr_s: float = 2.0
+    danger_ttr_s: float = 1.0
+    caution_rops_ratio: float = 1.0     # if it tipped now, the ROPS would be loaded beyond its rating
+    margin_hysteresis_deg: float = 2.0
+    ttr_hysteresis_s: float = 0.5
+    min_hold_s: float = 1.0
+
+    def validate(self) -> None:
+        if not self.caution_margin_deg > self.warning_margin_deg > self.danger_margin_deg >= 0:
+            raise ValueError('margins must satisfy caution > warning > danger >= 0')
+        if not self.caution_ttr_s > self.warning_ttr_s > self.danger_ttr_s > 0:
+            raise ValueError('times to rollover must satisfy caution > warning > danger > 0')
+        for name in ('margin_hysteresis_deg', 'ttr_hysteresis_s', 'min_hold_s', 'caution_rops_ratio'):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f'{name} must be non-negative')
+
+
+def raw_level(th: Thresholds, margin_deg: float, ttr_s: float, energy_margin: float, rops_ratio: float,
+              margin_bonus: float = 0.0, ttr_bonus: float = 0.0) -> Level:
+    """The level the figures call for; the bonuses shift the thresholds (hysteresis when falling)."""
+    m = margin_deg - margin_bonus
+    t = ttr_s - ttr_bonus
+    if m <= th.danger_margin_deg or t <= th.danger_ttr_s or energy_margin <= 0:
+        return Level.DANGER
+    if m <= th.warning_margin_deg or t <= th.warning_ttr_s:
+        return Level.WARNING
+    if m <= th.caution_margin_deg or t <= th.caution_ttr_s or rops_ratio > th.caution_rops_ratio:
+        return Level.CAUTION
+    return Level.OK
+
+
+class LevelMachine:
+    """Holds the published level: rises at once, falls with hysteresis and after a minimum hold."""
+
+    def __init__(self, thresholds: Thresholds):
+        thresholds.validate()
+        self.th = thresholds
+        self.level = Level.OK
+        self.since_ns: int | None = None
+        self.transitions = 0
+
+    def reset(self) -> None:
+        self.level, self.since_ns = Level.OK, None
+
+    def update(self, stamp_ns: int, margin_deg: float, ttr_s: float, energy_margin: float,
+               rops_ratio: float, fault: bool) -> Level:
+        if fault:
+            target = Level.SENSOR_FAULT
+        else:
+            target = raw_level(self.th, margin_deg, ttr_s, energy_margin, rops_ratio)
+        if self.since_ns is None:
+            self._set(target, stamp_ns)
+            return self.level
+        if target >= self.level or self.level == Level.SENSOR_FAULT and not fault:
+            if target != self.level:
+                self._set(target, stamp_ns)
+            return self.level
+        held = (stamp_ns - self.since_ns) * 1e-9 >= self.th.min_hold_s
+        if held:
+            # Fall only as far as the figures allow with the hysteresis band applied.
+            relaxed = raw_level(self.th, margin_deg, ttr_s if math.isfinite(ttr_s) else ttr_s, energy_margin,
+                                rops_ratio, margin_bonus=self.th.margin_hysteresis_deg,
+                                ttr_bonus=self.th.ttr_hysteresis_s)
+            if relaxed < self.level:
+                self._set(relaxed, stamp_ns)
+        return self.level
+
+    def _set(self, level: Level, stamp_ns: int) -> None:
+        if level != self.level:
+            self.transitions += 1
+        self.level, self.since_ns = level, stamp_ns
