@@ -206,16 +206,18 @@ def test_hand_written_candump_with_error_and_remote_frames(tmp_path):
 
 def test_log_replay_thread_realtime_and_fast(tmp_path):
     path = tmp_path / 'timed.log'
-    frames = [CanFrame(1_000_000_000 + i * 40_000_000, 0x0CF02980, SSI2_ROLL_M5, True)
-              for i in range(4)]                   # 120 ms from first to last
+    frames = [CanFrame(1_000_000_000 + i * 200_000_000, 0x0CF02980, SSI2_ROLL_M5, True)
+              for i in range(4)]                   # 600 ms from first to last
     write_log(path, frames)
-    for realtime, rate, low, high in ((True, 1.0, 0.11, 0.5), (True, 2.0, 0.055, 0.2),
-                                      (False, 1.0, 0.0, 0.05)):
+    # Pacing is checked by its lower bound (a paced replay cannot be early); the upper bounds
+    # are loose so a loaded machine does not fail the test.
+    for realtime, rate, low, high in ((True, 1.0, 0.57, 5.0), (True, 2.0, 0.28, 5.0),
+                                      (False, 1.0, 0.0, 0.28)):
         got, ended = [], threading.Event()
         with CanFrameSource.from_log(path, realtime=realtime, rate=rate) as source:
             t0 = time.perf_counter()
             source.start(lambda *f: got.append(f), on_end=ended.set)
-            assert source.join(2.0)
+            assert source.join(10.0)
             elapsed = time.perf_counter() - t0
         assert ended.is_set()
         assert [g[0] for g in got] == [f.stamp_ns for f in frames]

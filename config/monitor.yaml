@@ -1,0 +1,100 @@
+# Parameters of the rollover_monitor node (ROS 2 --params-file format).
+# Run:    rollover_monitor_node --ros-args --params-file config/monitor.yaml
+# Replay: rollover-monitor replay BAG --params config/monitor.yaml --out DIR
+# Every parameter is declared by the node with this description and range;
+# [read-only] ones change only with a restart.
+rollover_monitor:
+  ros__parameters:
+    # tractor description YAML (empty: the bundled thesis tractor) [read-only]
+    tractor_file: ""
+    # J1939 DBC for CAN decoding (empty: the bundled config/j1939_rollover.dbc) [read-only]
+    dbc_file: ""
+    # hardware_id of the diagnostics (machine name or serial) [read-only]
+    hardware_id: "tractor"
+    can:
+      # read J1939 slope and speed from a CAN bus or log [read-only]
+      enabled: true
+      # python-can interface: socketcan, virtual, ... [read-only]
+      interface: "socketcan"
+      # python-can channel, e.g. can0 or a virtual bus name [read-only]
+      channel: "can0"
+      # replay a candump .log / .asc file with its timing instead of a live bus [read-only]
+      log_file: ""
+    inputs:
+      # IMU silent longer than this: SENSOR FAULT (s) [0.005 .. 5] [read-only]
+      imu_timeout_s: 0.1
+      # CAN speed silent longer than this: stale (s) [0.05 .. 10] [read-only]
+      speed_timeout_s: 0.5
+      # CAN slope silent longer than this: stale (s) [0.05 .. 10] [read-only]
+      slope_timeout_s: 0.5
+      # a stale speed is a SENSOR FAULT (else a warning diagnostic) [read-only]
+      require_speed: true
+      # a stale CAN slope is a SENSOR FAULT (else a warning diagnostic) [read-only]
+      require_slope: false
+    thresholds:
+      # static margin at or below which CAUTION (deg) [0 .. 90] [read-only]
+      caution_margin_deg: 18.0
+      # static margin at or below which WARNING (deg) [0 .. 90] [read-only]
+      warning_margin_deg: 10.0
+      # static margin at or below which DANGER (deg) [0 .. 90] [read-only]
+      danger_margin_deg: 4.0
+      # time to rollover at or below which CAUTION (s) [0 .. 60] [read-only]
+      caution_ttr_s: 3.0
+      # time to rollover at or below which WARNING (s) [0 .. 60] [read-only]
+      warning_ttr_s: 2.0
+      # time to rollover at or below which DANGER (s) [0 .. 60] [read-only]
+      danger_ttr_s: 1.0
+      # expected ROPS energy / rating above which CAUTION [0 .. 100] [read-only]
+      caution_rops_ratio: 1.0
+      # a level falls only when the margin clears its threshold by this (deg) [0 .. 30] [read-only]
+      margin_hysteresis_deg: 2.0
+      # a level falls only when the time to rollover clears its threshold by this (s) [0 .. 30] [read-only]
+      ttr_hysteresis_s: 0.5
+      # a level is held at least this long before it falls (s) [0 .. 60] [read-only]
+      min_hold_s: 1.0
+    advice:
+      # speed ceiling advised to an autonomous machine (m/s) [0 .. 30]
+      max_speed: 3.0
+      # share of the ceiling advised at CAUTION [0 .. 1]
+      caution_factor: 0.6
+      # crawl speed advised at WARNING (m/s) [0 .. 30]
+      warning_speed: 0.5
+      # tilt reserve kept when limiting speed in a turn (deg) [0 .. 45]
+      turn_reserve_deg: 12.0
+      # request a stop on SENSOR FAULT [read-only]
+      stop_on_fault: true
+    filter:
+      # IMU mount roll, pitch, yaw in the base frame (rad, URDF order) [read-only]
+      mount_rpy: [0.0, 0.0, 0.0]
+      # chi-square quantile of the innovation gate (1 disables) [0.5 .. 1] [read-only]
+      gate_probability: 0.999
+      # gyro noise when the IMU gives no covariance (rad/s) [1e-06 .. 1] [read-only]
+      gyro_noise_std: 0.005
+      # accelerometer noise when no covariance (m/s^2) [0 .. 10] [read-only]
+      accel_noise_std: 0.05
+      # accelerometer model noise: vibration, lever arm (m/s^2) [1e-06 .. 20] [read-only]
+      accel_model_noise_std: 0.5
+      # CAN slope sensor noise (rad) [1e-06 .. 1] [read-only]
+      can_angle_std: 0.017453292519943295
+      # CAN speed noise (m/s) [1e-06 .. 10] [read-only]
+      can_speed_std: 0.1
+      # gyro reading at or beyond this is saturated (rad/s) [0.1 .. 100] [read-only]
+      gyro_saturation: 35.0
+      # accelerometer reading at or beyond this is saturated (m/s^2) [1 .. 2000] [read-only]
+      accel_saturation: 156.9064
+      # an IMU gap longer than this resets the filter (s) [0.001 .. 10] [read-only]
+      max_gap_s: 0.5
+      # model the centripetal acceleration (speed x yaw rate) [read-only]
+      model_centripetal: true
+    diagnostics:
+      # period of /diagnostics (s); also sent at once on a level change [0.05 .. 10]
+      period_s: 1.0
+    blackbox:
+      # write a bag around every WARNING or worse
+      enabled: true
+      # seconds kept before the event [0 .. 120] [read-only]
+      pre_s: 10.0
+      # seconds written after the event [0 .. 120] [read-only]
+      post_s: 5.0
+      # where black-box bags go [read-only]
+      directory: "blackbox"

@@ -1,0 +1,119 @@
+"""Messages <-> core values, without importing any ROS or bag library.
+
+Inputs are read duck-typed (rclpy messages and rosbags messages have the same field names).
+Outputs are built as plain nested dicts `(topic, msgtype, stamp_ns, fields)`; each shell turns
+them into its own message classes (rclpy for the node, rosbags for bag files), so the node and
+the replay publish exactly the same things.
+"""
+from __future__ import annotations
+
+import math
+
+from rollover_monitor import topics
+from rollover_monitor.estimation.samples import ImuSample, ScalarMeasurement, covariance_or_none
+from rollover_monitor.risk.stability import effective_tilt
+
+
+def stamp_ns_of(msg) -> int:
+    st = msg.header.stamp
+    return int(st.sec) * 1_000_000_000 + int(st.nanosec)
+
+
+def stamp_fields(stamp_ns: int) -> dict:
+    return {'sec': int(stamp_ns // 1_000_000_000), 'nanosec': int(stamp_ns % 1_000_000_000)}
+
+
+def header(stamp_ns: int, frame_id: str = 'base_link') -> dict:
+    return {'stamp': stamp_fields(stamp_ns), 'frame_id': frame_id}
+
+
+def _vec(v):
+    return [float(v.x), float(v.y), float(v.z)]
+
+
+def imu_sample(msg) -> ImuSample:
+    """sensor_msgs/Imu -> ImuSample; covariance element 0 == -1 or NaN means 'not provided'."""
+    return ImuSample(stamp_ns=stamp_ns_of(msg), gyro=_vec(msg.angular_velocity), accel=_vec(msg.linear_acceleration),
+                     gyro_cov=covariance_or_none(list(msg.angular_velocity_covariance)),
+                     accel_cov=covariance_or_none(list(msg.linear_acceleration_covariance)))
+
+
+def slope_measurements(msg) -> list:
+    """geometry_msgs/Vector3Stamped (x roll, y pitch) -> measurements. A NaN field is passed on
+    and rejected (and counted) by the filter as 'not available'."""
+    s = stamp_ns_of(msg)
+    return [ScalarMeasurement(s, 'roll', float(msg.vector.x)), ScalarMeasurement(s, 'pitch', float(msg.vector.y))]
+
+
+def speed_measurement(msg) -> ScalarMeasurement:
+    """geometry_msgs/TwistStamped (linear.x) -> speed measurement."""
+    return ScalarMeasurement(stamp_ns_of(msg), 'speed', float(msg.twist.linear.x))
+
+
+def input_measurements(topic_kind: str, msg):
+    """Dispatch by input kind: 'imu', 'slope', 'speed'."""
+    if topic_kind == 'imu':
+        return [imu_sample(msg)]
+    if topic_kind == 'slope':
+        return slope_measurements(msg)
+    return [speed_measurement(msg)]
+
+
+# ---------------------------------------------------------------- CAN values -> messages
+def can_value_messages(values, frame_id: str = 'base_link') -> list:
+    """Decoded CAN values -> (topic, msgtype, stamp_ns, fields). Roll and pitch of one frame share a
+    Vector3Stamped; a quantity missing from the frame is NaN (not available)."""
+    out = []
+    slope = {}
+    for v in values:
+        if v.quantity in ('roll', 'pitch'):
+            slope.setdefault(v.stamp_ns, {})[v.quantity] = v.value
+        elif v.quantity in ('wheel_speed', 'ground_speed'):
+            topic = topics.CAN_WHEEL_SPEED if v.quantity == 'wheel_speed' else topics.CAN_GROUND_SPEED
+            out.append((topic, topics.INPUT_TOPICS[topic], v.stamp_ns,
+                        {'header': header(v.stamp_ns, frame_id),
+                         'twist': {'linear': {'x': v.value, 'y': 0.0, 'z': 0.0},
+                                   'angular': {'x': 0.0, 'y': 0.0, 'z': 0.0}}}))
+    for stamp, q in slope.items():
+        out.append((topics.CAN_SLOPE, topics.INPUT_TOPICS[topics.CAN_SLOPE], stamp,
+                    {'header': header(stamp, frame_id),
+                     'vector': {'x': q.get('roll', math.nan), 'y': q.get('pitch', math.nan), 'z': 0.0}}))
+    return out
+
+
+# ---------------------------------------------------------------- monitor outputs -> messages
+def output_messages(out) -> list:
+    """The typed topics of one monitor output (not /diagnostics)."""
+    r, e, s = out.risk, out.estimate, out.stamp_ns
+    f64 = 'std_msgs/msg/Float64'
+    eff = math.nan
+    if e.initialised and math.isfinite(e.roll):
+        eff = effective_tilt(e.roll, e.speed, e.yaw_rate)[0]
+    msgs = [
+        (topics.LEVEL, 'std_msgs/msg/UInt8', s, {'data': int(r.level)}),
+        (topics.STATIC_MARGIN, f64, s, {'data': float(r.static_margin_deg)}),
+        (topics.ENERGY_MARGIN, f64, s, {'data': float(r.energy_margin_j)}),
+        (topics.TIME_TO_ROLLOVER, f64, s, {'data': float(r.time_to_rollover_s)}),
+        (topics.ROPS_ENERGY, f64, s, {'data': float(r.expected_rops_energy_j)}),
+        (topics.ROPS_ENERGY_RATIO, f64, s, {'data': float(r.rops_energy_ratio)}),
+        (topics.MAX_SPEED, f64, s, {'data': float(r.recommended_max_speed)}),
+        (topics.STOP, 'std_msgs/msg/Bool', s, {'data': bool(r.stop_request)}),
+        (topics.TILT, 'geometry_msgs/msg/Vector3Stamped', s,
+         {'header': header(s), 'vector': {'x': float(e.roll), 'y': float(e.pitch), 'z': float(eff)}}),
+    ]
+    return msgs
+
+
+def status_fields(diag) -> dict:
+    """A Diagnostic (monitor.py) -> diagnostic_msgs/DiagnosticStatus fields. level is a byte."""
+    return {'level': int(diag.level), 'name': diag.name, 'message': diag.message, 'hardware_id': diag.hardware_id,
+            'values': [{'key': k, 'value': v} for k, v in diag.values.items()]}
+
+
+def status_message(diag, stamp_ns) -> tuple:
+    return (topics.STATUS, topics.OUTPUT_TOPICS[topics.STATUS], stamp_ns, status_fields(diag))
+
+
+def diagnostics_message(diags, stamp_ns) -> tuple:
+    return (topics.DIAGNOSTICS, topics.OUTPUT_TOPICS[topics.DIAGNOSTICS], stamp_ns,
+            {'header': header(stamp_ns, ''), 'status': [status_fields(d) for d in diags]})
