@@ -1,9 +1,21 @@
 """Package definition: installs with pip (editable) and builds with colcon (ament_python)."""
+import os
 from glob import glob
 
 from setuptools import find_packages, setup
 
 PACKAGE = 'rollover_monitor'
+
+
+def tree(folder):
+    """data_files entries for every file below `folder`, keeping the sub-folders."""
+    out = []
+    for root, _dirs, files in os.walk(folder):
+        paths = [os.path.join(root, f) for f in sorted(files)]
+        if paths:
+            out.append((os.path.join('share', PACKAGE, root), paths))
+    return out
+
 
 setup(
     name=PACKAGE,
@@ -13,8 +25,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*')),
-        ('share/' + PACKAGE + '/bags', glob('bags/*')),
-    ],
+    ] + tree('bags'),
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='rollover_monitor maintainers',
