@@ -1,0 +1,822 @@
+"""Roll/pitch/rate estimator for lateral-rollover warning: an extended Kalman filter (filterpy).
+
+Why an EKF
+----------
+The accelerometer model is nonlinear in roll and pitch (``g·sinφ·cosθ``, ``g·cosφ·cosθ``)
+and bilinear in speed and rates (``v·r``, ``v·q``); the Euler kinematics are nonlinear too.
+A linear ``KalmanFilter`` cannot hold those models, and a hand-linearised linear filter with
+a per-step H *is* an EKF, so ``filterpy.kalman.ExtendedKalmanFilter`` is used directly: it
+stores x and P, runs the covariance prediction ``F P Fᵀ + Q`` (the nonlinear state
+propagation is supplied through ``predict_x``) and the Joseph-form update.  The UKF was
+not chosen: its sigma-point cost is ~7x the linear filter's (facts.md: p50 124 µs / p99
+228 µs for only 6 states), the nonlinearity over one 5 ms step is mild (angles change by
+milli-radians), and the EKF's analytic Jacobians are cheap and deterministic.  Gating is done
+here *before* filterpy's update (filterpy applies every measurement it is given): the
+normalised innovation squared (NIS) ``yᵀ S⁻¹ y`` is compared with the chi-square quantile
+``gate_probability`` for the measurement dimension.  Measured on this machine (one core,
+200 Hz IMU + 20 Hz CAN speed, 60 s turn): ``update_imu`` (predict + gated 6-dim update)
+p50 ≈ 110 µs, p99 ≈ 225 µs; ``update_scalar`` p50 ≈ 75 µs, p99 ≈ 160 µs.
+
+State (base frame, REP-103; index constants ``I_*``)
+----------------------------------------------------
+``x = [φ, θ, p, q, r, v, a, b_x, b_y, b_z]``: Euler roll and pitch (ZYX, rad), body rates
+(rad/s), forward speed v (m/s, signed), forward acceleration a = v̇ (m/s²), gyro biases
+(rad/s).  Sign conventions are derived in ``rollover_monitor.estimation.frames``: positive
+roll = right side down, positive pitch = nose down, r > 0 = turning left.
+
+Process model (continuous time; discretised per step of at most ``max_predict_step_s``)::
+
+    φ̇ = p + tanθ·(q·sinφ + r·cosφ)        θ̇ = q·cosφ - r·sinφ        (ZYX Euler kinematics)
+    ṗ, q̇, ṙ = white noise (PSDs roll/pitch/yaw_accel_psd)             (rate random walks)
+    v̇ = a,  ȧ = -a/τ + white noise (PSD 2σ²/τ: σ = long_accel_std, τ = long_accel_tau_s)
+    ḃ = white noise (gyro_bias_psd)                                   (bias random walks)
+
+The (φ, p), (θ, q) and (v, a) pairs get the standard white-noise-acceleration Q blocks
+``S·[[dt³/3, dt²/2], [dt²/2, dt]]``.
+
+Measurement models
+------------------
+* Gyro (mount-rotated to base): ``ω_meas = (p + b_x, q + b_y, r + b_z)``.
+* Accelerometer (specific force, REP-145, mount-rotated)::
+
+      f_x = a - g·sinθ
+      f_y = g·sinφ·cosθ + v·r        (centripetal: left turn at v > 0 pushes +y)
+      f_z = g·cosφ·cosθ - v·q
+
+  i.e. ``f = R^T (0,0,g) + ω × (v,0,0) + (v̇,0,0)``.  With ``model_centripetal=False`` the
+  ``ω × v`` terms are dropped (kept only to show what they buy: on flat ground a 5 m/s,
+  0.3 rad/s left turn then reads as ~8.7° of positive roll).  Not modelled: sideslip and
+  vertical velocity, and the IMU lever arm (tangential ``ṗ×l`` and ``ω×(ω×l)`` terms);
+  ``accel_model_noise_std`` is always added to the sensor covariance to cover them and the
+  engine/ground vibration.
+* CAN slope sensor: ``z = φ`` or ``z = θ`` (absolute, same convention; a slope sensor is
+  itself accelerometer-based, so in a sustained turn it disagrees with the modelled roll and
+  the gate rejects it).  CAN speed: ``z = v``.
+
+Observability notes: b_x and b_y are learned from the accelerometer/slope sensor through the
+integrated rates; b_z is only observable while moving (through ``v·r``), at standstill the
+yaw rate equals ``gyro_z - b_z`` with b_z frozen.  ``f_x = v̇ - g·sinθ`` cannot tell
+forward acceleration from pitch: with a CAN speed (also 0 at standstill) v̇ is observed and
+pitch is good to a few tenths of a degree; IMU-only, only the v̇ prior (``long_accel_*``)
+separates them and pitch is looser (1-sigma about 1.7° with the defaults).  Roll is not
+affected by this.
+
+Timing, gating, validation
+--------------------------
+* Only stamps are used, never the wall clock.  The IMU drives the filter clock: each sample
+  predicts by ``stamp - filter_stamp``.  An IMU stamp not newer than the previous IMU stamp
+  (``dt <= 0``) resets the filter (``counters['time_reset']`` and ``['time_reset_backwards']``);
+  so does a step longer than ``max_gap_s`` (``['time_reset_gap']``).  The sample that caused the
+  reset re-initialises the filter; the result says ``reason='time_reset'``, ``detail`` which.
+* CAN values never reset the filter (a late or early CAN stamp is a CAN problem, not a time
+  jump): one up to ``can_max_lead_s`` ahead of the filter clock is predicted to, one up to
+  ``can_max_lag_s`` behind is applied at the current filter time, others (and values not
+  newer than the previous one of the same quantity) are rejected as ``'out_of_window'``.
+* Validation before the filter: non-finite values, wrong shapes, |gyro| >= ``gyro_saturation``
+  or |accel| >= ``accel_saturation`` on any axis, |CAN angle| > ``max_can_angle``,
+  |CAN speed| > ``max_can_speed``, bad variances or stamps: ``reason='invalid'``,
+  ``counters['<input>_invalid']``; update methods never raise on data.
+* Gate: NIS > chi2.ppf(``gate_probability``, dim) rejects the measurement
+  (``['<input>_rejected']``).  To avoid a lock-out (a real sudden roll rejected forever), after
+  ``<input>_gate_recovery`` consecutive rejections (0 = never) the next one re-inflates the
+  covariance of the states it observes and is fused (``['<input>_gate_recovered']``).
+  Defaults: gyro 1 (one glitch is dropped, a real roll-rate step costs one sample),
+  accelerometer 200 (a rollover's own tipping accelerations must not pull the tilt for a
+  second), CAN speed 10, CAN roll/pitch 0 (the IMU is primary).
+* Gyro and accelerometer parts of an IMU sample are gated separately, each by its own
+  marginal NIS, then fused in one 6-dim update when both pass (a bump may spoil the
+  accelerometer while the gyro stays good); ``imu_accepted`` counts samples with both parts
+  fused, ``imu_rejected`` samples with at least one part gated.
+* The first valid IMU sample initialises roll/pitch from the accelerometer (corrected by
+  the centripetal term when a recent CAN speed is known), the rates from the gyro; if
+  | |f| - g | > ``init_accel_tolerance``·g the initialisation is deferred.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from numbers import Integral
+from typing import Any, Optional
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+from scipy.stats import chi2
+
+from rollover_monitor.estimation.errors import ConfigError
+from rollover_monitor.estimation.frames import mount_matrix
+from rollover_monitor.estimation.samples import QUANTITIES, ImuSample, ScalarMeasurement
+
+# state indices
+I_ROLL, I_PITCH, I_P, I_Q, I_R, I_V, I_A, I_BX, I_BY, I_BZ = range(10)
+N_STATES = 10
+STATE_NAMES = ('roll', 'pitch', 'roll_rate', 'pitch_rate', 'yaw_rate', 'speed',
+               'long_accel', 'gyro_bias_x', 'gyro_bias_y', 'gyro_bias_z')
+
+#: fused inputs; each has counters '<input>_accepted', '<input>_rejected' (gated), ...
+INPUTS = ('imu', 'gyro', 'accel', 'can_roll', 'can_pitch', 'can_speed')
+
+#: 1-sigma a state is re-inflated to when a gate lock-out is broken (see module docstring)
+_RECOVERY_STD = np.array([math.radians(30.0), math.radians(30.0), 5.0, 5.0, 5.0,
+                          10.0, 5.0, 0.0, 0.0, 0.0])
+#: 1-sigma caps: the covariance is scaled down (congruence, stays PSD) when a state runs away
+_STD_CAP = np.array([1.0, 1.0, 10.0, 10.0, 10.0, 30.0, 20.0, 0.5, 0.5, 0.5])
+_VAR_CAP = _STD_CAP ** 2
+#: states each input observes (re-inflated on gate recovery)
+_RECOVERY_STATES = {
+    'gyro': (I_P, I_Q, I_R),
+    'accel': (I_ROLL, I_PITCH, I_A),
+    'can_roll': (I_ROLL,),
+    'can_pitch': (I_PITCH,),
+    'can_speed': (I_V, I_A),
+}
+_MIN_COS_PITCH = 1e-3
+
+
+@dataclass(frozen=True)
+class FilterConfig:
+    """All tunables of ``RollFilter``, SI units; defaults suit a tractor IMU at 100-400 Hz.
+
+    Process noise (continuous white-noise power spectral densities):
+      ``roll_accel_psd`` / ``pitch_accel_psd`` (rad²/s³, driving p and q; 10 lets the rate
+      change by ~0.2 rad/s in a 5 ms step without being gated, so the gyro dominates p),
+      ``yaw_accel_psd`` (r), ``long_accel_std`` (m/s², stationary 1-sigma of v̇, also its
+      initial 1-sigma) and ``long_accel_tau_s`` (s, its Gauss-Markov time constant): without
+      a CAN speed, v̇ and pitch are told apart only by this prior (f_x = v̇ - g·sinθ), so a
+      short τ lets the average f_x pin the pitch; ``gyro_bias_psd``
+      (rad²/s³; 1e-6 lets the bias wander ~0.01 rad/s in 100 s).
+    Measurement noise (1-sigma):
+      ``gyro_noise_std`` (rad/s) and ``accel_noise_std`` (m/s²) are used when a sample has no
+      covariance; ``accel_model_noise_std`` (m/s²) is always added (vibration, lever arm,
+      sideslip); ``can_angle_std`` (rad), ``can_speed_std`` (m/s) when a CAN value has no variance.
+    Initial 1-sigma: ``initial_tilt_std`` (rad), ``initial_gyro_bias_std`` (rad/s),
+      ``initial_speed_std`` (m/s, when no recent CAN speed).
+    Gate: ``gate_probability`` (chi-square quantile, 1.0 disables), ``*_gate_recovery``
+      (consecutive rejections before a lock-out is broken; 0 = never).
+    Validation: ``gyro_saturation`` (rad/s, per axis), ``accel_saturation`` (m/s², per axis,
+      default 16 g), ``max_can_angle`` (rad), ``max_can_speed`` (m/s),
+      ``init_accel_tolerance`` (fraction of g).
+    Timing (s): ``max_gap_s`` (longer IMU step resets), ``max_predict_step_s`` (sub-step
+      length of a long prediction), ``can_max_lead_s`` / ``can_max_lag_s`` (window of a CAN
+      stamp around the filter clock), ``speed_init_max_age_s`` (CAN speed usable at init).
+    Model: ``gravity`` (m/s²), ``model_centripetal`` (the ``ω × v`` accelerometer terms).
+    Mount: ``mount_rpy`` (rad, URDF fixed-axis roll, pitch, yaw of the IMU in the base
+      frame) or ``mount_matrix`` (3x3 ``R_base_imu``; when given, ``mount_rpy`` must stay 0).
+    """
+
+    roll_accel_psd: float = 10.0
+    pitch_accel_psd: float = 10.0
+    yaw_accel_psd: float = 2.0
+    long_accel_std: float = 0.5
+    long_accel_tau_s: float = 1.0
+    gyro_bias_psd: float = 1e-6
+
+    gyro_noise_std: float = 0.005
+    accel_noise_std: float = 0.05
+    accel_model_noise_std: float = 0.5
+    can_angle_std: float = math.radians(1.0)
+    can_speed_std: float = 0.1
+
+    initial_tilt_std: float = math.radians(3.0)
+    initial_gyro_bias_std: float = 0.03
+    initial_speed_std: float = 3.0
+
+    gate_probability: float = 0.999
+    gyro_gate_recovery: int = 1
+    accel_gate_recovery: int = 200
+    can_roll_gate_recovery: int = 0
+    can_pitch_gate_recovery: int = 0
+    can_speed_gate_recovery: int = 10
+
+    gyro_saturation: float = 35.0
+    accel_saturation: float = 16.0 * 9.80665
+    max_can_angle: float = math.pi / 2.0
+    max_can_speed: float = 30.0
+    init_accel_tolerance: float = 0.3
+
+    max_gap_s: float = 0.5
+    max_predict_step_s: float = 0.02
+    can_max_lead_s: float = 0.05
+    can_max_lag_s: float = 0.2
+    speed_init_max_age_s: float = 0.5
+
+    gravity: float = 9.80665
+    model_centripetal: bool = True
+    mount_rpy: tuple = (0.0, 0.0, 0.0)
+    mount_matrix: Optional[Any] = None
+
+    def __post_init__(self) -> None:
+        """Check every field; raise ``ConfigError`` naming the first bad one."""
+        positive = ('gyro_noise_std', 'accel_model_noise_std', 'can_angle_std', 'can_speed_std',
+                    'initial_tilt_std', 'initial_gyro_bias_std', 'initial_speed_std',
+                    'gyro_saturation', 'accel_saturation',
+                    'max_can_angle', 'max_can_speed', 'init_accel_tolerance', 'max_gap_s',
+                    'max_predict_step_s', 'gravity', 'roll_accel_psd', 'pitch_accel_psd',
+                    'yaw_accel_psd', 'long_accel_std', 'long_accel_tau_s', 'gyro_bias_psd')
+        non_negative = ('accel_noise_std', 'can_max_lead_s',
+                        'can_max_lag_s', 'speed_init_max_age_s')
+        for name in positive + non_negative:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(f'must be a number, got {value!r}', field=name)
+            if not math.isfinite(value):
+                raise ConfigError('must be finite', field=name)
+            if name in positive and value <= 0.0:
+                raise ConfigError(f'must be > 0, got {value}', field=name)
+            if value < 0.0:
+                raise ConfigError(f'must be >= 0, got {value}', field=name)
+        for name in ('gyro_gate_recovery', 'accel_gate_recovery', 'can_roll_gate_recovery',
+                     'can_pitch_gate_recovery', 'can_speed_gate_recovery'):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, Integral) or value < 0:
+                raise ConfigError(f'must be an integer >= 0, got {value!r}', field=name)
+        p = self.gate_probability
+        if isinstance(p, bool) or not isinstance(p, (int, float)) or not 0.0 < p <= 1.0:
+            raise ConfigError(f'must be in (0, 1], got {p!r}', field='gate_probability')
+        if self.max_can_angle > math.pi / 2.0:
+            raise ConfigError('must be <= pi/2 (Euler roll/pitch range)', field='max_can_angle')
+        if not isinstance(self.model_centripetal, bool):
+            raise ConfigError('must be a bool', field='model_centripetal')
+        if self.mount_matrix is not None and any(float(a) != 0.0 for a in self.mount_rpy):
+            raise ConfigError('give either mount_rpy or mount_matrix, not both', field='mount_rpy')
+        rot = mount_matrix(self.mount_rpy, self.mount_matrix)  # raises ConfigError if unusable
+        # store plain tuples: the config stays hashable and comparable
+        object.__setattr__(self, 'mount_rpy', tuple(float(a) for a in self.mount_rpy))
+        if self.mount_matrix is not None:
+            object.__setattr__(self, 'mount_matrix', tuple(tuple(float(v) for v in row)
+                                                           for row in rot))
+
+    def rotation(self) -> np.ndarray:
+        """``R_base_imu`` (3x3) of this configuration."""
+        return mount_matrix(self.mount_rpy, self.mount_matrix)
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        """Names of all fields (for parameter declaration in a shell)."""
+        return tuple(f.name for f in fields(cls))
+
+
+@dataclass(frozen=True)
+class UpdateResult:
+    """What one ``update_*`` call did.
+
+    ``reason``: 'ok', 'initialised', 'gated', 'invalid', 'time_reset', 'not_initialised',
+    'out_of_window', 'numerical_reset'.  ``accepted`` is True when the sample was fused
+    completely ('ok', also after a gate recovery) or initialised the filter.  ``nis``: the
+    normalised innovation squared (sum over the gyro and accelerometer parts of an IMU
+    sample, each in ``nis_parts``); ``gated``: names of the parts the gate rejected.
+    """
+
+    accepted: bool
+    reason: str
+    nis: Optional[float] = None
+    detail: str = ''
+    gated: tuple = ()
+    nis_parts: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The filter's state in plain values (base frame, REP-103; NaN while not initialised).
+
+    ``roll_rate``/``pitch_rate``/``yaw_rate`` are body rates p, q, r (what a bias-free gyro
+    reads); ``roll_angle_rate`` is the Euler rate φ̇.  ``lateral_accel`` = v·r (centripetal,
+    +y = left); ``lateral_specific_force`` is the last measured base-y specific force.
+    """
+
+    stamp_ns: Optional[int]
+    initialised: bool
+    roll: float
+    pitch: float
+    roll_rate: float
+    pitch_rate: float
+    yaw_rate: float
+    roll_angle_rate: float
+    speed: float
+    long_accel: float
+    lateral_accel: float
+    lateral_specific_force: float
+    gyro_bias: np.ndarray
+    roll_std: float
+    roll_rate_std: float
+    pitch_std: float
+    speed_std: float
+
+
+class _RollEKF(ExtendedKalmanFilter):
+    """filterpy EKF whose state propagation is computed by ``RollFilter`` (``next_x``)."""
+
+    def __init__(self) -> None:
+        super().__init__(dim_x=N_STATES, dim_z=3)
+        self.next_x = self.x
+
+    def predict_x(self, u=0):  # noqa: D102 - filterpy hook
+        self.x = self.next_x
+
+
+def _new_counters() -> dict:
+    names = []
+    for inp in INPUTS:
+        names += [f'{inp}_accepted', f'{inp}_rejected']
+    for inp in ('imu', 'can_roll', 'can_pitch', 'can_speed', 'can_unknown'):
+        names.append(f'{inp}_invalid')
+    for inp in ('can_roll', 'can_pitch', 'can_speed'):
+        names += [f'{inp}_not_initialised', f'{inp}_out_of_window']
+    for inp in ('gyro', 'accel', 'can_roll', 'can_pitch', 'can_speed'):
+        names.append(f'{inp}_gate_recovered')
+    names += ['imu_init_deferred', 'initialised', 'time_reset', 'time_reset_backwards',
+              'time_reset_gap', 'numerical_reset', 'reset']
+    return dict.fromkeys(names, 0)
+
+
+def _is_stamp(stamp: Any) -> bool:
+    return isinstance(stamp, Integral) and not isinstance(stamp, bool) and stamp >= 0
+
+
+def _vec3(value: Any) -> Optional[np.ndarray]:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    if arr.size != 3 or arr.ndim > 2:
+        return None
+    arr = arr.reshape(3)
+    if not np.all(np.isfinite(arr)):
+        return None
+    return arr
+
+
+def _cov3(value: Any) -> tuple[bool, Optional[np.ndarray]]:
+    """(valid, covariance or None for 'not provided')."""
+    if value is None:
+        return True, None
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return False, None
+    if arr.size != 9:
+        return False, None
+    arr = arr.reshape(3, 3)
+    first = arr[0, 0]
+    if first == -1.0 or math.isnan(first) or not np.any(arr):
+        return True, None                 # sensor_msgs: -1 / NaN / all zeros = not provided
+    if not np.all(np.isfinite(arr)) or np.any(np.diag(arr) < 0.0):
+        return False, None
+    return True, 0.5 * (arr + arr.T)
+
+
+class RollFilter:
+    """Extended Kalman filter of roll, pitch, rates, speed and gyro bias (see module docstring).
+
+    Pure and deterministic: plain samples in, ``UpdateResult`` and ``Estimate`` out; no ROS,
+    no clock, no randomness.  ``counters`` (a dict of ints, keys fixed at construction)
+    accumulate over the object's life; ``reset()`` does not clear them.
+    """
+
+    def __init__(self, config: Optional[FilterConfig] = None) -> None:
+        self._cfg = config if config is not None else FilterConfig()
+        cfg = self._cfg
+        self._rot = cfg.rotation()
+        self._g = float(cfg.gravity)
+        p = cfg.gate_probability
+        self._gate_nis = {dim: (math.inf if p >= 1.0 else float(chi2.ppf(p, dim)))
+                          for dim in (1, 3)}
+        self._r_gyro_default = np.eye(3) * cfg.gyro_noise_std ** 2
+        self._accel_model_var = np.eye(3) * cfg.accel_model_noise_std ** 2
+        self._r_accel_default = np.eye(3) * cfg.accel_noise_std ** 2 + self._accel_model_var
+        self._recovery = {
+            'gyro': cfg.gyro_gate_recovery, 'accel': cfg.accel_gate_recovery,
+            'can_roll': cfg.can_roll_gate_recovery, 'can_pitch': cfg.can_pitch_gate_recovery,
+            'can_speed': cfg.can_speed_gate_recovery,
+        }
+        self._scalar_var = {'roll': cfg.can_angle_std ** 2, 'pitch': cfg.can_angle_std ** 2,
+                            'speed': cfg.can_speed_std ** 2}
+        self._scalar_state = {'roll': I_ROLL, 'pitch': I_PITCH, 'speed': I_V}
+        self._max_gap_ns = int(round(cfg.max_gap_s * 1e9))
+        self._lead_ns = int(round(cfg.can_max_lead_s * 1e9))
+        self._lag_ns = int(round(cfg.can_max_lag_s * 1e9))
+        self._speed_age_ns = int(round(cfg.speed_init_max_age_s * 1e9))
+        self.counters = _new_counters()
+        self._q_cache: dict = {}
+        self._ekf = _RollEKF()
+        self._last_speed: Optional[tuple[int, float, float]] = None
+        self._clear()
+
+    # ------------------------------------------------------------------ public API
+    @property
+    def config(self) -> FilterConfig:
+        """The configuration this filter was built with."""
+        return self._cfg
+
+    @property
+    def initialised(self) -> bool:
+        """True once an IMU sample initialised the filter (and no reset since)."""
+        return self._initialised
+
+    def reset(self) -> None:
+        """Forget the state (next valid IMU sample re-initialises); counters are kept."""
+        self.counters['reset'] += 1
+        self._clear()
+        self._last_speed = None
+
+    def state(self) -> Estimate:
+        """The current estimate (values NaN and ``initialised`` False before initialisation)."""
+        if not self._initialised:
+            nan = math.nan
+            return Estimate(
+                stamp_ns=self._stamp, initialised=False, roll=nan, pitch=nan, roll_rate=nan,
+                pitch_rate=nan, yaw_rate=nan, roll_angle_rate=nan, speed=nan, long_accel=nan,
+                lateral_accel=nan, lateral_specific_force=self._last_fy,
+                gyro_bias=np.full(3, nan), roll_std=nan, roll_rate_std=nan, pitch_std=nan,
+                speed_std=nan)
+        x = self._ekf.x[:, 0]
+        d = np.diag(self._ekf.P)
+        roll, pitch = float(x[I_ROLL]), float(x[I_PITCH])
+        cp = math.cos(pitch)
+        cp = math.copysign(max(abs(cp), _MIN_COS_PITCH), cp)
+        roll_dot = float(x[I_P] + (math.sin(pitch) / cp)
+                         * (x[I_Q] * math.sin(roll) + x[I_R] * math.cos(roll)))
+        return Estimate(
+            stamp_ns=self._stamp, initialised=True, roll=roll, pitch=pitch,
+            roll_rate=float(x[I_P]), pitch_rate=float(x[I_Q]), yaw_rate=float(x[I_R]),
+            roll_angle_rate=roll_dot, speed=float(x[I_V]), long_accel=float(x[I_A]),
+            lateral_accel=float(x[I_V] * x[I_R]), lateral_specific_force=self._last_fy,
+            gyro_bias=x[I_BX:I_BZ + 1].copy(),
+            roll_std=math.sqrt(max(d[I_ROLL], 0.0)), roll_rate_std=math.sqrt(max(d[I_P], 0.0)),
+            pitch_std=math.sqrt(max(d[I_PITCH], 0.0)), speed_std=math.sqrt(max(d[I_V], 0.0)))
+
+    def covariance(self) -> np.ndarray:
+        """A copy of the 10x10 state covariance (order ``STATE_NAMES``)."""
+        return self._ekf.P.copy()
+
+    def update_imu(self, sample: ImuSample) -> UpdateResult:
+        """Validate, (re)initialise or predict to ``sample.stamp_ns``, fuse gyro and accel."""
+        parsed = self._parse_imu(sample)
+        if isinstance(parsed, str):
+            self.counters['imu_invalid'] += 1
+            return UpdateResult(False, 'invalid', detail=parsed)
+        stamp, gyro, accel, r_gyro, r_accel = parsed
+        self._last_fy = float(accel[1])
+
+        if not self._initialised:
+            return self._initialise(stamp, gyro, accel, r_gyro)
+        if self._last_imu is not None and stamp <= self._last_imu:
+            return self._time_reset('backwards', stamp, gyro, accel, r_gyro,
+                                    f'IMU stamp {stamp} ns not after previous {self._last_imu} ns')
+        dt_ns = stamp - self._stamp
+        if dt_ns > self._max_gap_ns:
+            return self._time_reset('gap', stamp, gyro, accel, r_gyro,
+                                    f'IMU step {dt_ns * 1e-9:.3f} s > max_gap_s')
+        try:
+            if dt_ns > 0:
+                self._predict(dt_ns * 1e-9)
+                self._stamp = stamp
+            self._last_imu = stamp
+            z_g, z_a = gyro.reshape(3, 1), accel.reshape(3, 1)
+            hx_g, H_g = self._gyro_model()
+            g_ok, g_nis, g_note = self._gate('gyro', z_g - hx_g, H_g, r_gyro)
+            hx_a, H_a = self._accel_model()
+            a_ok, a_nis, a_note = self._gate('accel', z_a - hx_a, H_a, r_accel)
+            if g_ok and a_ok:              # one joint update == the two sequential ones
+                R6 = np.zeros((6, 6))
+                R6[:3, :3] = r_gyro
+                R6[3:, 3:] = r_accel
+                self._apply(np.vstack((z_g, z_a)), np.vstack((hx_g, hx_a)),
+                            np.vstack((H_g, H_a)), R6)
+            elif g_ok:
+                self._apply(z_g, hx_g, H_g, r_gyro)
+            elif a_ok:
+                self._apply(z_a, hx_a, H_a, r_accel)
+            for name, ok in (('gyro', g_ok), ('accel', a_ok)):
+                if ok:
+                    self.counters[f'{name}_accepted'] += 1
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError, ZeroDivisionError,
+                OverflowError) as exc:
+            return self._numerical_reset(str(exc))
+        if not self._healthy():
+            return self._numerical_reset('state or covariance not finite')
+        parts = {'gyro': g_nis, 'accel': a_nis}
+        gated = tuple(n for n, ok in (('gyro', g_ok), ('accel', a_ok)) if not ok)
+        nis = g_nis + a_nis
+        detail = '; '.join(n for n in (g_note, a_note) if n)
+        if gated:
+            self.counters['imu_rejected'] += 1
+            return UpdateResult(False, 'gated', nis, detail, gated, parts)
+        self.counters['imu_accepted'] += 1
+        return UpdateResult(True, 'ok', nis, detail, (), parts)
+
+    def update_scalar(self, meas: ScalarMeasurement) -> UpdateResult:
+        """Validate and fuse one CAN roll, pitch or speed value (see module docstring)."""
+        quantity = getattr(meas, 'quantity', None)
+        if not isinstance(quantity, str) or quantity not in QUANTITIES:
+            self.counters['can_unknown_invalid'] += 1
+            return UpdateResult(False, 'invalid', detail=f'unknown quantity {quantity!r}')
+        name = 'can_' + quantity
+        parsed = self._parse_scalar(meas, quantity)
+        if isinstance(parsed, str):
+            self.counters[f'{name}_invalid'] += 1
+            return UpdateResult(False, 'invalid', detail=parsed)
+        stamp, value, var = parsed
+        if quantity == 'speed':
+            self._last_speed = (stamp, value, var)
+        if not self._initialised:
+            self.counters[f'{name}_not_initialised'] += 1
+            return UpdateResult(False, 'not_initialised', detail='waiting for a first IMU sample')
+        last = self._last_scalar.get(quantity)
+        if last is not None and stamp <= last:
+            self.counters[f'{name}_out_of_window'] += 1
+            return UpdateResult(False, 'out_of_window',
+                                detail=f'{quantity} stamp not after previous {last} ns')
+        lead = stamp - self._stamp
+        if lead > self._lead_ns or -lead > self._lag_ns:
+            self.counters[f'{name}_out_of_window'] += 1
+            side = 'ahead of' if lead > 0 else 'behind'
+            return UpdateResult(False, 'out_of_window',
+                                detail=f'{abs(lead) * 1e-9:.3f} s {side} the filter clock')
+        try:
+            if lead > 0:
+                self._predict(lead * 1e-9)
+                self._stamp = stamp
+            self._last_scalar[quantity] = stamp
+            idx = self._scalar_state[quantity]
+            h = np.zeros((1, N_STATES))
+            h[0, idx] = 1.0
+            z, hx, r = np.array([[value]]), self._ekf.x[idx:idx + 1].copy(), np.array([[var]])
+            ok, nis, note = self._gate(name, z - hx, h, r)
+            if ok:
+                self._apply(z, hx, h, r)
+                self.counters[f'{name}_accepted'] += 1
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError, ZeroDivisionError,
+                OverflowError) as exc:
+            return self._numerical_reset(str(exc))
+        if not self._healthy():
+            return self._numerical_reset('state or covariance not finite')
+        if not ok:
+            return UpdateResult(False, 'gated', nis, note, (name,), {name: nis})
+        return UpdateResult(True, 'ok', nis, note, (), {name: nis})
+
+    # ------------------------------------------------------------------ validation
+    def _parse_imu(self, sample: Any):
+        cfg = self._cfg
+        stamp = getattr(sample, 'stamp_ns', None)
+        if not _is_stamp(stamp):
+            return f'bad stamp_ns {stamp!r}'
+        gyro = _vec3(getattr(sample, 'gyro', None))
+        if gyro is None:
+            return 'gyro is not 3 finite numbers'
+        accel = _vec3(getattr(sample, 'accel', None))
+        if accel is None:
+            return 'accel is not 3 finite numbers'
+        if np.any(np.abs(gyro) >= cfg.gyro_saturation):
+            return f'gyro saturated (|w| >= {cfg.gyro_saturation} rad/s)'
+        if np.any(np.abs(accel) >= cfg.accel_saturation):
+            return f'accel saturated (|f| >= {cfg.accel_saturation} m/s^2)'
+        ok_g, cov_g = _cov3(getattr(sample, 'gyro_cov', None))
+        ok_a, cov_a = _cov3(getattr(sample, 'accel_cov', None))
+        if not ok_g:
+            return 'gyro_cov is not a valid 3x3 covariance'
+        if not ok_a:
+            return 'accel_cov is not a valid 3x3 covariance'
+        rot = self._rot
+        r_gyro = self._r_gyro_default if cov_g is None else rot @ cov_g @ rot.T
+        r_accel = (self._r_accel_default if cov_a is None
+                   else rot @ cov_a @ rot.T + self._accel_model_var)
+        return int(stamp), rot @ gyro, rot @ accel, r_gyro, r_accel
+
+    def _parse_scalar(self, meas: Any, quantity: str):
+        cfg = self._cfg
+        stamp = getattr(meas, 'stamp_ns', None)
+        if not _is_stamp(stamp):
+            return f'bad stamp_ns {stamp!r}'
+        try:
+            value = float(getattr(meas, 'value', None))
+        except (TypeError, ValueError):
+            return 'value is not a number'
+        if not math.isfinite(value):
+            return 'value is not finite'
+        limit = cfg.max_can_speed if quantity == 'speed' else cfg.max_can_angle
+        if abs(value) > limit:
+            return f'|{quantity}| {abs(value):.4g} beyond physical range {limit:.4g}'
+        var = getattr(meas, 'variance', None)
+        if var is None:
+            var = self._scalar_var[quantity]
+        else:
+            try:
+                var = float(var)
+            except (TypeError, ValueError):
+                return 'variance is not a number'
+            if not math.isfinite(var) or var <= 0.0:
+                return 'variance must be finite and > 0'
+        return int(stamp), value, var
+
+    # ------------------------------------------------------------------ filter internals
+    def _clear(self) -> None:
+        self._initialised = False
+        self._stamp: Optional[int] = None
+        self._last_imu: Optional[int] = None
+        self._last_scalar: dict = {}
+        self._consecutive = dict.fromkeys(_RECOVERY_STATES, 0)
+        self._last_fy = math.nan
+        self._ekf.x = np.zeros((N_STATES, 1))
+        self._ekf.P = np.eye(N_STATES)
+
+    def _initialise(self, stamp: int, gyro: np.ndarray, accel: np.ndarray,
+                    r_gyro: np.ndarray) -> UpdateResult:
+        cfg, g = self._cfg, self._g
+        norm = float(np.linalg.norm(accel))
+        if abs(norm - g) > cfg.init_accel_tolerance * g:
+            self.counters['imu_init_deferred'] += 1
+            return UpdateResult(False, 'not_initialised',
+                                detail=f'|accel| {norm:.2f} m/s^2 too far from g to initialise')
+        speed, speed_var = 0.0, cfg.initial_speed_std ** 2
+        if self._last_speed is not None and abs(stamp - self._last_speed[0]) <= self._speed_age_ns:
+            speed, speed_var = self._last_speed[1], self._last_speed[2]
+        fx, fy, fz = (float(v) for v in accel)
+        if cfg.model_centripetal:          # remove ω × v with the bias-free gyro
+            fy -= speed * float(gyro[2])
+            fz += speed * float(gyro[1])
+        roll = math.atan2(fy, fz)
+        pitch = math.atan2(-fx, math.hypot(fy, fz))
+        x = np.zeros((N_STATES, 1))
+        x[I_ROLL, 0], x[I_PITCH, 0] = roll, pitch
+        x[I_P:I_R + 1, 0] = gyro           # biases start at 0: rate = reading
+        x[I_V, 0] = speed
+        bias_var = cfg.initial_gyro_bias_std ** 2
+        P = np.zeros((N_STATES, N_STATES))
+        P[I_ROLL, I_ROLL] = P[I_PITCH, I_PITCH] = cfg.initial_tilt_std ** 2
+        for k in range(3):                 # p + b = reading: rate and bias anti-correlated
+            i, j = I_P + k, I_BX + k
+            P[i, i] = bias_var + r_gyro[k, k]
+            P[j, j] = bias_var
+            P[i, j] = P[j, i] = -bias_var
+        P[I_V, I_V] = speed_var
+        P[I_A, I_A] = cfg.long_accel_std ** 2
+        self._ekf.x = x
+        self._ekf.P = P
+        self._stamp = stamp
+        self._last_imu = stamp
+        self._last_scalar = {}
+        self._consecutive = dict.fromkeys(_RECOVERY_STATES, 0)
+        self._initialised = True
+        self.counters['initialised'] += 1
+        return UpdateResult(True, 'initialised',
+                            detail=f'roll {math.degrees(roll):.2f} deg, pitch '
+                                   f'{math.degrees(pitch):.2f} deg from the accelerometer')
+
+    def _time_reset(self, kind: str, stamp: int, gyro: np.ndarray, accel: np.ndarray,
+                    r_gyro: np.ndarray, why: str) -> UpdateResult:
+        self.counters['time_reset'] += 1
+        self.counters[f'time_reset_{kind}'] += 1
+        self._clear()
+        if kind == 'backwards':
+            self._last_speed = None        # from the old time line
+        init = self._initialise(stamp, gyro, accel, r_gyro)
+        self._last_fy = float(accel[1])
+        note = 're-initialised from this sample' if init.accepted else init.detail
+        return UpdateResult(False, 'time_reset', detail=f'{kind}: {why}; {note}')
+
+    def _numerical_reset(self, why: str) -> UpdateResult:
+        self.counters['numerical_reset'] += 1
+        self._clear()
+        return UpdateResult(False, 'numerical_reset', detail=why)
+
+    def _healthy(self) -> bool:
+        return bool(np.all(np.isfinite(self._ekf.x)) and np.all(np.isfinite(self._ekf.P)))
+
+    def _predict(self, dt_total: float) -> None:
+        steps = max(1, math.ceil(dt_total / self._cfg.max_predict_step_s - 1e-9))
+        dt = dt_total / steps
+        for _ in range(steps):
+            self._predict_step(dt)
+
+    def _predict_step(self, dt: float) -> None:
+        cfg = self._cfg
+        ekf = self._ekf
+        x = ekf.x
+        phi, theta, p, q, r = (float(v) for v in x[I_ROLL:I_R + 1, 0])
+        sphi, cphi = math.sin(phi), math.cos(phi)
+        cth = math.cos(theta)
+        cth = math.copysign(max(abs(cth), _MIN_COS_PITCH), cth)
+        tth = math.sin(theta) / cth
+        u = q * sphi + r * cphi            # tanθ-coupled part of φ̇
+        tau = cfg.long_accel_tau_s
+        beta = math.exp(-dt / tau)
+        va = tau * (1.0 - beta)            # ∫ a dt over the step
+
+        xn = x.copy()
+        xn[I_ROLL, 0] = phi + dt * (p + tth * u)
+        xn[I_PITCH, 0] = theta + dt * (q * cphi - r * sphi)
+        xn[I_V, 0] = x[I_V, 0] + va * x[I_A, 0]
+        xn[I_A, 0] = beta * x[I_A, 0]
+
+        F = np.eye(N_STATES)
+        F[I_ROLL, I_ROLL] = 1.0 + dt * tth * (q * cphi - r * sphi)
+        F[I_ROLL, I_PITCH] = dt * u / (cth * cth)
+        F[I_ROLL, I_P] = dt
+        F[I_ROLL, I_Q] = dt * tth * sphi
+        F[I_ROLL, I_R] = dt * tth * cphi
+        F[I_PITCH, I_ROLL] = -dt * u
+        F[I_PITCH, I_Q] = dt * cphi
+        F[I_PITCH, I_R] = -dt * sphi
+        F[I_V, I_A] = va
+        F[I_A, I_A] = beta
+
+        Q = self._q_cache.get(dt)
+        if Q is None:
+            Q = self._process_noise(dt)
+            if len(self._q_cache) > 64:
+                self._q_cache.clear()
+            self._q_cache[dt] = Q
+
+        ekf.next_x = xn
+        ekf.F = F
+        ekf.Q = Q
+        ekf.predict()
+        P = ekf.P
+        diag = np.diag(P)
+        if np.any(diag > _VAR_CAP):
+            s = np.sqrt(np.minimum(1.0, _VAR_CAP / np.maximum(diag, 1e-300)))
+            P = P * s[:, None] * s[None, :]
+        ekf.P = 0.5 * (P + P.T)
+
+    def _process_noise(self, dt: float) -> np.ndarray:
+        """Discrete Q of one step: white-noise-acceleration blocks, random-walk rates/biases."""
+        cfg = self._cfg
+        Q = np.zeros((N_STATES, N_STATES))
+        d2, d3 = dt * dt / 2.0, dt ** 3 / 3.0
+        jerk_psd = 2.0 * cfg.long_accel_std ** 2 / cfg.long_accel_tau_s  # Gauss-Markov a
+        for i_ang, i_rate, psd in ((I_ROLL, I_P, cfg.roll_accel_psd),
+                                   (I_PITCH, I_Q, cfg.pitch_accel_psd),
+                                   (I_V, I_A, jerk_psd)):
+            Q[i_ang, i_ang] = psd * d3
+            Q[i_ang, i_rate] = Q[i_rate, i_ang] = psd * d2
+            Q[i_rate, i_rate] = psd * dt
+        Q[I_R, I_R] = cfg.yaw_accel_psd * dt
+        Q[I_BX, I_BX] = Q[I_BY, I_BY] = Q[I_BZ, I_BZ] = cfg.gyro_bias_psd * dt
+        return Q
+
+    def _gyro_model(self) -> tuple[np.ndarray, np.ndarray]:
+        x = self._ekf.x
+        hx = x[I_P:I_R + 1] + x[I_BX:I_BZ + 1]
+        H = np.zeros((3, N_STATES))
+        H[0, I_P] = H[1, I_Q] = H[2, I_R] = 1.0
+        H[0, I_BX] = H[1, I_BY] = H[2, I_BZ] = 1.0
+        return hx, H
+
+    def _accel_model(self) -> tuple[np.ndarray, np.ndarray]:
+        x = self._ekf.x[:, 0]
+        g = self._g
+        phi, theta = float(x[I_ROLL]), float(x[I_PITCH])
+        sphi, cphi = math.sin(phi), math.cos(phi)
+        sth, cth = math.sin(theta), math.cos(theta)
+        q, r, v, a = float(x[I_Q]), float(x[I_R]), float(x[I_V]), float(x[I_A])
+        hx = np.array([[a - g * sth], [g * sphi * cth], [g * cphi * cth]])
+        H = np.zeros((3, N_STATES))
+        H[0, I_PITCH] = -g * cth
+        H[0, I_A] = 1.0
+        H[1, I_ROLL] = g * cphi * cth
+        H[1, I_PITCH] = -g * sphi * sth
+        H[2, I_ROLL] = -g * sphi * cth
+        H[2, I_PITCH] = -g * cphi * sth
+        if self._cfg.model_centripetal:    # ω × (v, 0, 0) = (0, r·v, -q·v)
+            hx[1, 0] += v * r
+            hx[2, 0] -= v * q
+            H[1, I_V] = r
+            H[1, I_R] = v
+            H[2, I_V] = -q
+            H[2, I_Q] = -v
+        return hx, H
+
+    def _gate(self, name: str, y: np.ndarray, H: np.ndarray,
+              R: np.ndarray) -> tuple[bool, float, str]:
+        """NIS gate of innovation ``y``; returns (fuse it, nis, note).  Counts rejections."""
+        S = H @ self._ekf.P @ H.T + R
+        nis = float((y.T @ np.linalg.solve(S, y))[0, 0])
+        if not math.isfinite(nis):
+            raise FloatingPointError(f'{name}: NIS not finite')
+        threshold = self._gate_nis[y.shape[0]]
+        if nis <= threshold:
+            self._consecutive[name] = 0
+            return True, nis, ''
+        limit = self._recovery[name]
+        if limit == 0 or self._consecutive[name] < limit:
+            self._consecutive[name] += 1
+            self.counters[f'{name}_rejected'] += 1
+            return False, nis, f'{name} gated (NIS {nis:.1f} > {threshold:.1f})'
+        self._inflate(_RECOVERY_STATES[name])
+        self._consecutive[name] = 0
+        self.counters[f'{name}_gate_recovered'] += 1
+        return True, nis, f'{name} gate recovery after {limit} rejections'
+
+    def _apply(self, z: np.ndarray, hx: np.ndarray, H: np.ndarray, R: np.ndarray) -> None:
+        """filterpy's EKF update (Joseph form) with a precomputed linearisation."""
+        self._ekf.update(z, HJacobian=lambda _x: H, Hx=lambda _x: hx, R=R)
+
+    def _inflate(self, states: tuple) -> None:
+        """Re-initialise the uncertainty of ``states`` (decorrelated; P stays PSD)."""
+        P = self._ekf.P.copy()
+        for i in states:
+            var = max(P[i, i], _RECOVERY_STD[i] ** 2)
+            P[i, :] = 0.0
+            P[:, i] = 0.0
+            P[i, i] = var
+        self._ekf.P = P

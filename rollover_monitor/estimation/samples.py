@@ -1,0 +1,75 @@
+"""Plain input records of the estimator (no ROS, no CAN library).
+
+All values are SI: rad, rad/s, m/s, m/s^2, nanosecond stamps.  Frames follow REP-103
+(x forward, y left, z up); the accelerometer reads specific force as in REP-145 (+9.81 m/s^2
+on the axis pointing up when at rest).
+
+The records are deliberately dumb: constructing one never validates or raises.  The filter
+validates every field before use and counts what it rejects (see ``RollFilter``), so a
+shell can hand over whatever arrived on the wire.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Optional, Sequence
+
+import numpy as np
+
+#: quantities a ``ScalarMeasurement`` may carry, and their units
+QUANTITIES = {
+    'roll': 'rad, Euler roll (about base x) from a slope sensor, REP-103: right side down > 0',
+    'pitch': 'rad, Euler pitch (about base y) from a slope sensor, REP-103 sign: nose down > 0',
+    'speed': 'm/s, signed forward (base x) speed, reversing < 0',
+}
+
+
+@dataclass(frozen=True)
+class ImuSample:
+    """One IMU reading, in the IMU's own frame (the filter applies the mount rotation).
+
+    ``gyro``: angular velocity (3,) in rad/s.  ``accel``: specific force (3,) in m/s^2
+    (REP-145: +g on the up axis at rest; gravity is *not* removed).  ``gyro_cov`` /
+    ``accel_cov``: 3x3 covariances in the IMU frame, or ``None`` for "not provided"
+    (then the configured default noise is used).  ``stamp_ns``: the sensor stamp.
+    """
+
+    stamp_ns: int
+    gyro: Any
+    accel: Any
+    gyro_cov: Optional[Any] = None
+    accel_cov: Optional[Any] = None
+
+
+@dataclass(frozen=True)
+class ScalarMeasurement:
+    """One decoded CAN value: ``quantity`` is a key of ``QUANTITIES``.
+
+    ``variance`` in the quantity's unit squared, or ``None`` for the configured default.
+    """
+
+    stamp_ns: int
+    quantity: str
+    value: float
+    variance: Optional[float] = None
+
+
+def covariance_or_none(values: Sequence[float] | np.ndarray | None) -> Optional[np.ndarray]:
+    """Map a ROS row-major 9-element covariance to a 3x3 array, or ``None`` if not provided.
+
+    sensor_msgs marks "not provided" with element 0 == -1 and "unknown" with all zeros;
+    REP-145 also mentions NaN: all of these (and ``None`` or a wrong length) give ``None``.
+    Other non-finite elements are kept, so that the filter can reject the sample as invalid.
+    """
+    if values is None:
+        return None
+    try:
+        arr = np.asarray(values, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        return None
+    if arr.size != 9:
+        return None
+    first = float(arr[0])
+    if first == -1.0 or math.isnan(first) or not np.any(arr):
+        return None
+    return arr.reshape(3, 3).copy()
