@@ -27,7 +27,7 @@ rops:                        # OECD Code 6 data
   overall_width: 1.376       # m, B: minimum overall width = 2 x 0.688 (cm to wheel face, symmetric tractor)
   impact_width: 0.756        # m, B6: not given in the thesis; set so eq. 1.4 gives the thesis' 2004 J (B6/B = 0.55)
   reversible_driver_position: false
-  maximum_permissible_mass: null  # kg; OECD Code 6 wants it / reference_mass < 1.75 (not given in the thesis)
+  maximum_permissible_mass: null  # kg; OECD Code 6 wants it / reference_mass not to exceed 1.75 (not given in the thesis)
   certified_side_energy: null  # J, a certified value overrides the eq. 1.4 energy as the ROPS rating when set
 
 impact:                      # coefficients of the impact laws (see docs/physics.md)

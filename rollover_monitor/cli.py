@@ -34,6 +34,10 @@ def main(argv=None) -> int:
     except RolloverMonitorError as exc:
         sys.stderr.write(f'rollover-monitor {args.command}: error: {exc}\n')
         return 2
+    except OSError as exc:   # e.g. --out names an existing file or an unwritable place
+        where = f': {exc.filename}' if exc.filename else ''
+        sys.stderr.write(f'rollover-monitor {args.command}: error: {exc.strerror or exc}{where}\n')
+        return 2
     except KeyboardInterrupt:
         sys.stderr.write('rollover-monitor: interrupted\n')
         return 130

@@ -94,6 +94,14 @@ def _fail(path, fieldname, problem):
     raise TractorFileError(path, fieldname, problem)
 
 
+def _as_float(value) -> float:
+    """float(value), or inf for an integer too large for a float (YAML ints are unbounded)."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf
+
+
 def _number(data, key, path, prefix='', positive=True, allow_zero=False, optional=False):
     name = prefix + key
     if key not in data or data[key] is None:
@@ -103,7 +111,7 @@ def _number(data, key, path, prefix='', positive=True, allow_zero=False, optiona
     value = data[key]
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         _fail(path, name, f'must be a number, got {value!r}')
-    value = float(value)
+    value = _as_float(value)
     if not math.isfinite(value):
         _fail(path, name, f'must be finite, got {value}')
     if positive and (value < 0 or (value == 0 and not allow_zero)):
@@ -120,7 +128,7 @@ def _point(data, key, path):
         _fail(path, name, f'must be a list [x, y] in metres, got {value!r}')
     out = []
     for i, v in enumerate(value):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(_as_float(v)):
             _fail(path, f'{name}[{i}]', f'must be a finite number, got {v!r}')
         out.append(float(v))
     return np.array(out)
@@ -228,6 +236,9 @@ def load_tractor(path) -> Tractor:
         text = path.read_text(encoding='utf-8')
     except OSError as exc:
         raise TractorFileError(path, '<file>', f'cannot be read: {exc.strerror or exc}') from None
+    except UnicodeDecodeError as exc:
+        raise TractorFileError(path, '<file>', f'is not a UTF-8 text (YAML) file: {exc.reason} '
+                                               f'at byte {exc.start}') from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

@@ -1,6 +1,7 @@
 """Physics subcommands: simulate, sweep, oecd, calibrate."""
 from __future__ import annotations
 
+import argparse
 import json
 import math
 
@@ -8,6 +9,18 @@ import numpy as np
 
 from rollover_monitor.commands.common import add_tractor_option, finite_float, out_dir, tractor_from
 from rollover_monitor.physics.model import CASES, RolloverModel
+
+
+def _int_range(lo, hi):
+    def parse(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f'{v} is outside [{lo}, {hi}]')
+        return v
+    return parse
 
 
 def register(sub) -> None:
@@ -36,7 +49,8 @@ def register(sub) -> None:
     add_tractor_option(p)
     p.add_argument('--slope-max', type=finite_float(1, 59), default=35.0, help='largest slope, degrees (default 35)')
     p.add_argument('--slope-step', type=finite_float(0.01, 10), default=0.5, help='slope step, degrees (default 0.5)')
-    p.add_argument('--ke-steps', type=int, default=51, help='number of tyre-elasticity values in [0, 1] (default 51)')
+    p.add_argument('--ke-steps', type=_int_range(2, 10001), default=51,
+                   help='number of tyre-elasticity values in [0, 1], 2..10001 (default 51)')
     p.add_argument('--out', default='out/sweep', help='output directory (default out/sweep)')
     p.set_defaults(func=cmd_sweep)
 
@@ -94,8 +108,6 @@ def cmd_sweep(args) -> int:
     from rollover_monitor.physics.sweep import sweep
     from rollover_monitor.plots.sweep import plot_sweep
     from rollover_monitor.standards.oecd_code6 import NON_CONTINUOUS_SLOPE, rops_rating
-    if args.ke_steps < 2:
-        raise SystemExit('rollover-monitor sweep: error: --ke-steps must be at least 2')
     tractor = tractor_from(args)
     model = RolloverModel.preset(tractor, 'mixed')
     slopes = np.arange(0.0, args.slope_max + 1e-9, args.slope_step)

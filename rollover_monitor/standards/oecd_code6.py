@@ -13,7 +13,7 @@ import numpy as np
 
 NARROW_TRACK_MAX = 1.150          # m, track below this is narrow (Code 6 field of application)
 MASS_RANGE = (400.0, 3500.0)      # kg, unladen mass range of Code 6
-MASS_RATIO_MAX = 1.75             # maximum permissible mass / reference mass
+MASS_RATIO_MAX = 1.75             # maximum permissible mass / reference mass must not exceed this
 LATERAL_STABILITY_MIN_DEG = 38.0  # Lateral Stability Test
 NON_CONTINUOUS_SLOPE = math.atan(1 / 1.5)  # rad, the 1 in 1.5 gradient of the Non-Continuous Rolling Test
 PENDULUM_MASS = 2000.0            # kg
@@ -63,10 +63,11 @@ def is_narrow_track(track_m, mass_kg) -> bool:
 
 
 def mass_ratio_ok(maximum_permissible_mass, reference_mass):
-    """Reference mass rule: maximum permissible mass / reference mass < 1.75. None if unknown."""
+    """Reference mass rule: the mass ratio, maximum permissible mass / reference mass, must not
+    exceed 1.75 (thesis ch. 1.2.2), so a ratio of exactly 1.75 passes. None if unknown."""
     if maximum_permissible_mass is None:
         return None
-    return bool(maximum_permissible_mass / reference_mass < MASS_RATIO_MAX)
+    return bool(maximum_permissible_mass / reference_mass <= MASS_RATIO_MAX)
 
 
 @dataclass(frozen=True)
@@ -111,7 +112,7 @@ def code6_report(tractor, rolling=None) -> Code6Report:
          f'track {tractor.track * 1000:.0f} mm (< 1150), mass {tractor.mass:.0f} kg (400..3500)'),
         ('mass ratio', mass_ratio_ok(r.maximum_permissible_mass, M),
          'maximum permissible mass unknown' if r.maximum_permissible_mass is None
-         else f'{r.maximum_permissible_mass / M:.3f} (< 1.75)'),
+         else f'{r.maximum_permissible_mass / M:.3f} (<= 1.75)'),
         ('lateral stability', tip >= LATERAL_STABILITY_MIN_DEG,
          f'static tipping angle {tip:.1f} deg (>= 38 deg; planar model, cm over the lower wheel edge)'),
     ]
