@@ -148,7 +148,10 @@ def simulate(model, slope: float, phi0: float | None = None, omega0: float = 0.0
         sol = solve_ivp(rhs, (t0, t0 + t_max), y0, method='DOP853', rtol=1e-11, atol=1e-12,
                         events=ev, dense_output=True)
         t_end = float(sol.t[-1])
-        grid = np.arange(t0, t_end, dt)
+        # Samples on the global grid k * dt (so runs line up with a recording), plus the phase's end.
+        first = 0 if not rec.rows else int(np.floor(t0 / dt)) + 1
+        grid = dt * np.arange(first, int(np.ceil(t_end / dt)))
+        grid = grid[grid < t_end]
         for tt in list(grid) + [t_end]:
             y = sol.sol(tt) if tt < t_end else sol.y[:, -1]
             ls = dict(losses)
