@@ -106,9 +106,9 @@ class RiskAssessor:
         # Keep the turn's centrifugal tilt within the reserve: g sin(roll) + v r <= g cos(roll) tan(allowed).
         allowed = self.geo.tip_angle - math.radians(a.turn_reserve_deg)
         if abs(yaw_rate) > 1e-3 and allowed > 0:
-            # The turn pushes towards the side opposite to its direction of rotation.
+            # A left turn (yaw rate > 0) pushes towards the right (positive roll) side.
             for side in (1.0, -1.0):
-                push = -side * yaw_rate   # centrifugal towards `side` per unit speed (v > 0)
+                push = side * yaw_rate    # centrifugal push towards `side` per unit speed (v > 0)
                 if push <= 0:
                     continue
                 room = G * math.cos(roll) * math.tan(allowed) - side * G * math.sin(roll)

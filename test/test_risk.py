@@ -1,0 +1,120 @@
+"""Risk figures and warning levels (pure core)."""
+import math
+
+import numpy as np
+import pytest
+
+from rollover_monitor.physics.model import RolloverModel
+from rollover_monitor.physics.simulate import simulate
+from rollover_monitor.risk.assess import RiskAssessor
+from rollover_monitor.risk.levels import Level, LevelMachine, Thresholds
+from rollover_monitor.risk.stability import G, TipGeometry, effective_tilt
+
+S = 1_000_000_000
+
+
+def test_effective_tilt_signs_rep103():
+    """Left turn (yaw rate > 0) at forward speed pushes the tractor to the right (positive roll side)."""
+    phi, g = effective_tilt(0.0, 5.0, 0.4)
+    assert phi == pytest.approx(math.atan2(2.0, G))
+    assert g == pytest.approx(math.hypot(2.0, G))
+    assert effective_tilt(0.0, 5.0, -0.4)[0] == pytest.approx(-math.atan2(2.0, G))
+    assert effective_tilt(math.radians(20), 0.0, 0.7)[0] == pytest.approx(math.radians(20))
+
+
+def test_static_margin_and_barrier_from_geometry(tractor):
+    """Tip angle atan(0.688/0.6); the barrier is m g |r| (1 - cos(margin)) (hand arithmetic)."""
+    geo = TipGeometry(tractor)
+    assert geo.tip_angle == pytest.approx(math.atan2(0.688, 0.6))
+    r = math.hypot(0.688, 0.6)
+    tilt = math.radians(30)
+    assert geo.barrier(tilt) == pytest.approx(1478 * G * r * (1 - math.cos(geo.tip_angle - tilt)))
+    assert geo.barrier(geo.tip_angle + 0.1) == 0.0
+
+
+def test_time_to_rollover_matches_time_domain_simulation(tractor):
+    """The quadrature time to tip agrees with the ODE integration of phase A (independent method)."""
+    geo = TipGeometry(tractor)
+    model = RolloverModel.preset(tractor, 'mixed')
+    tilt = geo.tip_angle - math.radians(10)
+    for rate in (0.8, 1.2, 2.0):
+        ttr = geo.time_to_tip(tilt, rate)
+        traj = simulate(model, math.radians(5), phi0=tilt, omega0=rate, dt=1e-4)
+        t_over = traj.t[np.argmax(traj.phi >= geo.tip_angle)]
+        assert ttr == pytest.approx(t_over, abs=2e-4)
+    # Too slow to climb the barrier: never tips by itself.
+    assert math.isinf(geo.time_to_tip(tilt, 0.3))
+    assert geo.time_to_tip(geo.tip_angle + 0.01, 0.0) == 0.0
+
+
+def _feed(machine, seq, dt_s=0.1):
+    out = []
+    for i, (m, ttr) in enumerate(seq):
+        out.append(machine.update(int(i * dt_s * S), m, ttr, 1e3, 0.5, False))
+    return out
+
+
+def test_levels_rise_at_once_and_fall_with_hysteresis_and_hold():
+    th = Thresholds(min_hold_s=1.0, margin_hysteresis_deg=2.0)
+    lm = LevelMachine(th)
+    # margin 30 -> 17 (CAUTION at once) -> 9 (WARNING at once) -> 11 (within hysteresis: stay) -> 13 (falls after hold)
+    seq = [(30, math.inf)] * 3 + [(17, math.inf)] * 3 + [(9, math.inf)] * 3 + [(11, math.inf)] * 15 + [(13, math.inf)] * 15
+    levels = _feed(lm, seq)
+    assert levels[3] == Level.CAUTION and levels[6] == Level.WARNING
+    assert all(lv == Level.WARNING for lv in levels[6:24])        # 11 deg: not clear of 10 + 2
+    first_fall = next(i for i, lv in enumerate(levels) if i >= 24 and lv == Level.CAUTION)
+    assert first_fall == 24                                        # hold of 1 s already served
+    # flicker around a threshold does not toggle the published level
+    lm2 = LevelMachine(th)
+    flick = _feed(lm2, [(12.0, math.inf)] + [(10.5 if i % 2 else 9.5, math.inf) for i in range(40)])
+    assert flick[0] == Level.CAUTION
+    assert all(lv == Level.WARNING for lv in flick[1:])          # one transition, then steady
+
+
+def test_min_hold_keeps_a_short_danger_visible():
+    lm = LevelMachine(Thresholds(min_hold_s=1.0))
+    levels = _feed(lm, [(40, math.inf), (3, math.inf)] + [(40, math.inf)] * 20)
+    assert levels[1] == Level.DANGER
+    assert all(lv == Level.DANGER for lv in levels[1:11])          # held 1 s
+    assert levels[-1] == Level.OK
+
+
+def test_time_to_rollover_drives_levels(tractor):
+    """A fast roll towards the tip with a large margin still gives DANGER through time to rollover."""
+    ra = RiskAssessor(tractor)
+    f = ra.assess(0, math.radians(30), 2.0, 0.0, 0.0)
+    assert f.time_to_rollover_s < 1.0 and f.level == Level.DANGER and f.stop_request
+    assert f.recommended_max_speed == 0.0
+
+
+def test_turn_raises_risk_at_same_roll(tractor):
+    stand = RiskAssessor(tractor).assess(0, math.radians(25), 0.0, 0.0, 0.0)
+    turn = RiskAssessor(tractor).assess(0, math.radians(25), 0.0, 5.0, 0.5)
+    assert stand.level == Level.OK
+    assert turn.level > stand.level
+    assert turn.static_margin_deg < stand.static_margin_deg - 10
+
+
+def test_expected_rops_energy_uses_the_physics_chain(tractor):
+    """Standing on 12 deg, a tip now would load the ROPS like the thesis' mixed case on 12 deg."""
+    from rollover_monitor.physics.chain import energy_chain
+    f = RiskAssessor(tractor).assess(0, math.radians(12), 0.0, 0.0, 0.0)
+    direct = float(energy_chain(RolloverModel.preset(tractor, 'mixed'), math.radians(12)).e_rops)
+    assert f.expected_rops_energy_j == pytest.approx(direct, rel=0.02)
+    assert f.rops_energy_ratio == pytest.approx(direct / 2003.8, rel=0.02)
+
+
+def test_sensor_fault_level_and_stop(tractor):
+    f = RiskAssessor(tractor).assess(0, 0.0, 0.0, 0.0, 0.0, fault=True, fault_reason='imu silent')
+    assert f.level == Level.SENSOR_FAULT and f.stop_request and f.reasons == ['imu silent']
+    assert math.isnan(f.static_margin_deg)
+
+
+def test_speed_advice_in_turn_keeps_reserve(tractor):
+    """Advised speed keeps the effective tilt at tip - reserve in the current turn."""
+    ra = RiskAssessor(tractor)
+    f = ra.assess(0, math.radians(25), 0.0, 1.0, 1.5)
+    allowed = ra.geo.tip_angle - math.radians(ra.advice.turn_reserve_deg)
+    v = f.recommended_max_speed
+    assert v < ra.advice.max_speed
+    assert effective_tilt(math.radians(25), v, 1.5)[0] == pytest.approx(allowed, abs=1e-6)
