@@ -1,0 +1,107 @@
+"""The monitor pipeline (pure core): staleness, fault levels, counts, determinism."""
+import math
+
+from rollover_monitor.estimation.samples import ImuSample, ScalarMeasurement
+from rollover_monitor.monitor import DIAG_OK, DIAG_STALE, Monitor
+from rollover_monitor.paths import default_tractor_file
+from rollover_monitor.risk.levels import Level
+from rollover_monitor.settings import build_settings, defaults
+from rollover_monitor.tractor import load_tractor
+
+G = 9.80665
+MS = 1_000_000
+
+
+def imu(stamp_ns, roll=0.0, rate=0.0):
+    return ImuSample(stamp_ns, [rate, 0.0, 0.0], [0.0, G * math.sin(roll), G * math.cos(roll)])
+
+
+def run_level_ok(m, seconds=1.0, t0=0):
+    out = None
+    for i in range(int(seconds * 200)):
+        s = t0 + i * 5 * MS
+        out = m.update_imu(imu(s))
+        if i % 10 == 0:
+            m.update_measurement(ScalarMeasurement(s, 'speed', 0.0))
+    return out, s
+
+
+def make(**over):
+    values = defaults()
+    values.update(over)
+    return Monitor(load_tractor(default_tractor_file()), build_settings(values))
+
+
+def test_no_data_is_a_sensor_fault_never_ok():
+    m = make()
+    assert m.tick(0).level == Level.SENSOR_FAULT
+    diags = {d.name: d for d in m.diagnostics(0)}
+    assert diags['rollover_monitor: imu'].level == DIAG_STALE
+
+
+def test_silent_imu_gives_sensor_fault_within_timeout():
+    m = make()
+    out, last = run_level_ok(m)
+    assert out.level == Level.OK
+    assert m.tick(last + 90 * MS).level == Level.OK            # within the 0.1 s timeout
+    out = m.tick(last + 101 * MS)
+    assert out.level == Level.SENSOR_FAULT and out.risk.stop_request
+    assert 'imu silent' in out.risk.reasons[0]
+    d = {d.name: d for d in m.diagnostics(last + 101 * MS)}
+    assert d['rollover_monitor: imu'].level == DIAG_STALE
+    assert d['rollover_monitor: rollover risk'].level == DIAG_STALE
+
+
+def test_speed_required_or_not():
+    strict, lax = make(), make(**{'inputs.require_speed': False})
+    for m in (strict, lax):
+        for i in range(200):
+            out = m.update_imu(imu(i * 5 * MS))
+    assert strict.last.level == Level.SENSOR_FAULT
+    assert lax.last.level == Level.OK
+    d = {d.name: d for d in lax.diagnostics(lax.clock_ns)}
+    assert d['rollover_monitor: can speed'].level == 1        # WARN: optional input missing, said loudly
+    assert out is lax.last
+
+
+def test_every_input_is_counted_processed_or_rejected():
+    m = make()
+    run_level_ok(m)
+    base = m.clock_ns
+    bad = [ImuSample(base + 5 * MS, [math.nan, 0, 0], [0, 0, G]),
+           ImuSample(base + 10 * MS, [0, 0, 0], [0, 0, math.inf]),
+           ImuSample(base + 15 * MS, [50.0, 0, 0], [0, 0, G])]   # saturated gyro
+    for b in bad:
+        out = m.update_imu(b)
+        assert not out.accepted and out.reason == 'invalid'
+    m.update_measurement(ScalarMeasurement(base + 20 * MS, 'roll', math.nan))
+    c = m.counts()
+    for name, st in c.items():
+        assert st['received'] == st['processed'] + st['rejected'], name
+    assert c['imu']['rejected'] == 3 and c['imu']['reasons'] == {'invalid': 3}
+    assert c['slope']['rejected'] == 1
+
+
+def test_backwards_stamp_resets_and_is_reported():
+    m = make()
+    _, last = run_level_ok(m)
+    out = m.update_imu(imu(last - 500 * MS))
+    assert any('filter reset' in e for e in out.events)
+    d = {d.name: d for d in m.diagnostics(last)}
+    assert d['rollover_monitor: estimator'].values['time_resets'] == '1'
+    assert d['rollover_monitor: estimator'].level != DIAG_OK
+
+
+def test_same_inputs_same_outputs():
+    def run():
+        m = make()
+        levels = []
+        for i in range(2000):
+            s = i * 5 * MS
+            roll = math.radians(min(0.0 + i * 0.01, 50))
+            levels.append((m.update_imu(imu(s, roll, math.radians(2))).level, round(m.last.risk.static_margin_deg, 9)
+                           if math.isfinite(m.last.risk.static_margin_deg) else None))
+            if i % 10 == 0:
+                m.update_measurement(ScalarMeasurement(s, 'speed', 0.0))
+        return levels
+    assert run() == run()
