@@ -45,18 +45,24 @@ def slope_measurements(msg) -> list:
     return [ScalarMeasurement(s, 'roll', float(msg.vector.x)), ScalarMeasurement(s, 'pitch', float(msg.vector.y))]
 
 
-def speed_measurement(msg) -> ScalarMeasurement:
-    """geometry_msgs/TwistStamped (linear.x) -> speed measurement."""
-    return ScalarMeasurement(stamp_ns_of(msg), 'speed', float(msg.twist.linear.x))
+def speed_measurement(msg, quantity: str = 'speed') -> ScalarMeasurement:
+    """geometry_msgs/TwistStamped (linear.x) -> speed measurement ('speed', 'wheel_speed' or
+    'ground_speed'; the monitor prefers ground speed when both are fresh)."""
+    return ScalarMeasurement(stamp_ns_of(msg), quantity, float(msg.twist.linear.x))
+
+
+#: input kind of each input topic
+TOPIC_KINDS = {topics.IMU: 'imu', topics.CAN_SLOPE: 'slope', topics.CAN_WHEEL_SPEED: 'wheel_speed',
+               topics.CAN_GROUND_SPEED: 'ground_speed'}
 
 
 def input_measurements(topic_kind: str, msg):
-    """Dispatch by input kind: 'imu', 'slope', 'speed'."""
+    """Dispatch by input kind: 'imu', 'slope', 'speed', 'wheel_speed', 'ground_speed'."""
     if topic_kind == 'imu':
         return [imu_sample(msg)]
     if topic_kind == 'slope':
         return slope_measurements(msg)
-    return [speed_measurement(msg)]
+    return [speed_measurement(msg, topic_kind)]
 
 
 # ---------------------------------------------------------------- CAN values -> messages

@@ -10,6 +10,7 @@ SENSOR_FAULT: the monitor never reports OK on data it does not have.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -22,7 +23,11 @@ from rollover_monitor.settings import MonitorSettings
 # diagnostic_msgs/DiagnosticStatus levels
 DIAG_OK, DIAG_WARN, DIAG_ERROR, DIAG_STALE = 0, 1, 2, 3
 INPUTS = ('imu', 'speed', 'slope')
-_QUANTITY_INPUT = {'roll': 'slope', 'pitch': 'slope', 'speed': 'speed'}
+_FUTURE_TOLERANCE_S = 1.0   # data stamped further ahead of the clock than this counts as missing
+_QUANTITY_INPUT = {'roll': 'slope', 'pitch': 'slope', 'speed': 'speed', 'wheel_speed': 'speed',
+                   'ground_speed': 'speed'}
+# A frozen copy of a measurement with another quantity (the filter knows 'speed' only).
+_as_speed = dataclasses.replace
 
 
 @dataclass
@@ -73,30 +78,50 @@ class Monitor:
         self.clock_ns: int | None = None
         self.time_resets = 0
         self.level_changes = []      # (stamp_ns, old, new)
+        self._last_ground_speed_ns: int | None = None
 
     # ---------------------------------------------------------------- inputs
     def update_imu(self, sample: ImuSample) -> MonitorOutput:
         res = self.filter.update_imu(sample)
         events = []
+        stamp = self._stamp_of(sample.stamp_ns)
         if res.reason == 'time_reset':
             self.time_resets += 1
             self.risk.reset()
             events.append(f'filter reset: {res.detail}')
-        stamp = self._stamp_of(sample.stamp_ns)
+            self.clock_ns = stamp          # re-base the monitor clock on the new time line
         self._count('imu', res, stamp)
         return self._assess(stamp, 'imu', res.accepted, res.reason, events)
 
     def update_measurement(self, meas: ScalarMeasurement) -> MonitorOutput:
+        """A decoded CAN value. Speed may come as 'wheel_speed' or 'ground_speed': ground speed
+        (no wheel slip) is preferred; a wheel speed arriving while a ground speed is fresh is
+        processed but not fused (counted as 'superseded')."""
         name = _QUANTITY_INPUT.get(meas.quantity, 'slope')
-        res = self.filter.update_scalar(meas)
         stamp = self._stamp_of(meas.stamp_ns)
+        ground = meas.quantity == 'ground_speed'
+        if meas.quantity == 'wheel_speed' and self._ground_speed_fresh(stamp):
+            st = self.inputs[name]
+            st.received += 1
+            st.accepted += 1
+            st.reasons['superseded'] = st.reasons.get('superseded', 0) + 1
+            return self._assess(stamp, name, True, 'superseded', [])
+        if meas.quantity in ('wheel_speed', 'ground_speed'):
+            meas = _as_speed(meas, quantity='speed')
+        res = self.filter.update_scalar(meas)
+        if res.accepted and ground:
+            self._last_ground_speed_ns = stamp
         self._count(name, res, stamp)
         return self._assess(stamp, name, res.accepted, res.reason, [])
 
+    def _ground_speed_fresh(self, stamp) -> bool:
+        last = self._last_ground_speed_ns
+        return last is not None and 0 <= (stamp - last) * 1e-9 <= self.timeouts['speed']
+
     def tick(self, now_ns: int) -> MonitorOutput:
-        """Re-evaluate staleness at `now_ns` (a clock tick without new data)."""
-        if self.clock_ns is None or now_ns > self.clock_ns:
-            self.clock_ns = int(now_ns)
+        """Re-evaluate staleness at `now_ns` (a clock tick without new data). A clock that went
+        backwards (a looping player, a stamp from the future earlier) re-bases the monitor clock."""
+        self.clock_ns = int(now_ns)
         return self._assess(self.clock_ns, 'tick', True, 'ok', [])
 
     # ---------------------------------------------------------------- state
@@ -134,6 +159,8 @@ class Monitor:
             limit = self.timeouts[name]
             if st.last_valid_ns is None:
                 out.append((name, math.inf))
+            elif (st.last_valid_ns - now_ns) * 1e-9 > _FUTURE_TOLERANCE_S:
+                out.append((name, math.inf))     # its last data is stamped in the future: not trusted
             elif (now_ns - st.last_valid_ns) * 1e-9 > limit:
                 out.append((name, (now_ns - st.last_valid_ns) * 1e-9))
         return out

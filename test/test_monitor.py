@@ -105,3 +105,35 @@ def test_same_inputs_same_outputs():
                 m.update_measurement(ScalarMeasurement(s, 'speed', 0.0))
         return levels
     assert run() == run()
+
+
+def test_ground_speed_preferred_over_wheel_speed():
+    m = make()
+    run_level_ok(m)
+    s = m.clock_ns
+    m.update_measurement(ScalarMeasurement(s + 1 * MS, 'ground_speed', 0.0))
+    out = m.update_measurement(ScalarMeasurement(s + 2 * MS, 'wheel_speed', 0.3))   # spinning wheels
+    assert out.reason == 'superseded'
+    c = m.counts()['speed']
+    assert c['reasons']['superseded'] == 1 and c['received'] == c['processed'] + c['rejected']
+    # without a fresh ground speed the wheel speed is fused
+    later = s + 2000 * MS
+    for i in range(1, 401):
+        m.update_imu(imu(s + i * 5 * MS))
+    assert m.update_measurement(ScalarMeasurement(later, 'wheel_speed', 0.0)).reason == 'ok'
+
+
+def test_a_stamp_from_the_future_does_not_leave_the_clock_ahead():
+    """One IMU stamp an hour ahead: the filter resets on the next normal sample and the monitor's
+    clock follows, so the level does not flicker to SENSOR_FAULT afterwards."""
+    m = make()
+    _, last = run_level_ok(m)
+    m.update_imu(imu(last + 3600 * 1_000_000_000))
+    levels = []
+    for i in range(1, 200):
+        s = last + i * 5 * MS
+        levels.append(m.update_imu(imu(s)).level)
+        if i % 10 == 0:
+            m.update_measurement(ScalarMeasurement(s, 'speed', 0.0))
+        levels.append(m.tick(s + 1 * MS).level)
+    assert levels[-50:] == [Level.OK] * 50

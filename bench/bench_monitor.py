@@ -1,0 +1,175 @@
+"""Benchmark: per-update cost of the monitor core (Monitor.update_imu = filter + risk), with the
+filter alone, the risk assessment alone and the node shell's per-update work as a breakdown.
+
+Synthetic 200 Hz IMU on the thesis tractor: a slow tilt (0..40 deg roll back and forth) with a
+left turn at 3 m/s and seeded noise, CAN speed every 10th sample (timed separately). Each call
+is timed with time.perf_counter_ns; p50 / p99 / max in microseconds; one core, one process.
+Target: core p99 < 1 ms (1000 µs).
+
+    .venv/bin/python bench/bench_monitor.py [--samples 20000]
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')   # before any rclpy import
+os.environ.setdefault('ROS_DOMAIN_ID', '57')
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import numpy as np  # noqa: E402
+
+from rollover_monitor import conversions  # noqa: E402
+from rollover_monitor.estimation.filter import RollFilter  # noqa: E402
+from rollover_monitor.estimation.samples import ImuSample, ScalarMeasurement  # noqa: E402
+from rollover_monitor.monitor import Monitor  # noqa: E402
+from rollover_monitor.paths import default_tractor_file  # noqa: E402
+from rollover_monitor.risk.assess import RiskAssessor  # noqa: E402
+from rollover_monitor.settings import build_settings, defaults  # noqa: E402
+from rollover_monitor.tractor import load_tractor  # noqa: E402
+
+G = 9.80665
+RATE_HZ = 200
+
+
+def synth(n, seed=7):
+    """IMU samples + CAN speed measurements (every 10th sample) of a tilting, turning tractor."""
+    rng = np.random.default_rng(seed)
+    dt_ns = 1_000_000_000 // RATE_HZ
+    t0 = 1_700_000_000_000_000_000
+    v, r = 3.0, 0.2
+    imu, speed = [], []
+    for k in range(n):
+        t = k / RATE_HZ
+        roll = math.radians(20.0 + 20.0 * math.sin(2 * math.pi * t / 30.0))
+        p = math.radians(20.0) * (2 * math.pi / 30.0) * math.cos(2 * math.pi * t / 30.0)
+        q = r * math.tan(roll)
+        gyro = np.array([p, q, r]) + rng.normal(0, 0.003, 3)
+        accel = np.array([0.0, G * math.sin(roll) + v * r, G * math.cos(roll) - v * q]) + rng.normal(0, 0.05, 3)
+        stamp = t0 + k * dt_ns
+        imu.append(ImuSample(stamp, gyro, accel))
+        speed.append(ScalarMeasurement(stamp, 'speed', v + rng.normal(0, 0.05)) if k % 10 == 0 else None)
+    return imu, speed
+
+
+def stats_us(ns):
+    a = np.asarray(ns, dtype=float) / 1000.0
+    return np.percentile(a, 50), np.percentile(a, 99), a.max(), a.mean()
+
+
+def bench_monitor(tractor, settings, imu, speed):
+    mon = Monitor(tractor, settings)
+    t_imu, t_speed, outs = [], [], []
+    pc = time.perf_counter_ns
+    for s, m in zip(imu, speed):
+        if m is not None:
+            a = pc()
+            mon.update_measurement(m)
+            t_speed.append(pc() - a)
+        a = pc()
+        out = mon.update_imu(s)
+        t_imu.append(pc() - a)
+        outs.append(out)
+    return t_imu, t_speed, outs, mon
+
+
+def bench_filter(settings, imu, speed):
+    f = RollFilter(settings.filter)
+    t, ests = [], []
+    pc = time.perf_counter_ns
+    for s, m in zip(imu, speed):
+        if m is not None:
+            f.update_scalar(m)
+        a = pc()
+        f.update_imu(s)
+        t.append(pc() - a)
+        ests.append(f.state())
+    return t, ests
+
+
+def bench_risk(tractor, settings, ests):
+    ra = RiskAssessor(tractor, settings.thresholds, settings.advice)
+    t = []
+    pc = time.perf_counter_ns
+    for e in ests:
+        if not e.initialised:
+            continue
+        rate = e.roll_angle_rate if math.isfinite(e.roll_angle_rate) else e.roll_rate
+        a = pc()
+        ra.assess(e.stamp_ns, e.roll, rate, e.speed, e.yaw_rate)
+        t.append(pc() - a)
+    return t
+
+
+def bench_shell(mon, outs):
+    """What the node adds per IMU update without DDS: plain outputs -> rclpy messages, + serialise."""
+    try:
+        from rclpy.serialization import serialize_message
+
+        from rollover_monitor.ros.messages import to_message
+    except ImportError:
+        return None, None
+    t_build, t_ser = [], []
+    pc = time.perf_counter_ns
+    for out in outs[-5000:]:
+        a = pc()
+        items = conversions.output_messages(out)
+        items.append(conversions.status_message(mon.risk_diagnostic(out.stamp_ns), out.stamp_ns))
+        msgs = [to_message(i[1], i[3]) for i in items]
+        b = pc()
+        for m in msgs:
+            serialize_message(m)
+        t_build.append(b - a)
+        t_ser.append(pc() - b)
+    return t_build, t_ser
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--samples', type=int, default=20000)
+    args = ap.parse_args(argv)
+    n = max(args.samples, 1000)
+    tractor = load_tractor(default_tractor_file())
+    settings = build_settings(defaults())
+    imu, speed = synth(n)
+    # warm-up (imports, caches), not timed
+    bench_monitor(tractor, settings, imu[:500], speed[:500])
+
+    t_mon, t_speed, outs, mon = bench_monitor(tractor, settings, imu, speed)
+    t_filt, ests = bench_filter(settings, imu, speed)
+    t_risk = bench_risk(tractor, settings, ests)
+    t_build, t_ser = bench_shell(mon, outs)
+
+    levels = {}
+    for o in outs:
+        levels[o.level.name] = levels.get(o.level.name, 0) + 1
+    print(f'# bench_monitor: {n} IMU samples at {RATE_HZ} Hz (synthetic), {len(t_speed)} CAN speed updates')
+    print(f'python {platform.python_version()}, {platform.machine()}, numpy {np.__version__}; '
+          f'levels seen: {levels}; imu rejected: {mon.counts()["imu"]["rejected"]}')
+    print()
+    print('| step | calls | p50 µs | p99 µs | max µs | mean µs |')
+    print('|---|---:|---:|---:|---:|---:|')
+    rows = [('Monitor.update_imu (filter + risk + level)', t_mon),
+            ('  RollFilter.update_imu (EKF predict + gyro/accel update)', t_filt),
+            ('  RiskAssessor.assess (margins, TTR, ROPS energy, level)', t_risk),
+            ('Monitor.update_measurement (CAN speed)', t_speed)]
+    if t_build is not None:
+        rows += [('node shell: outputs -> 10 rclpy messages', t_build),
+                 ('node shell: serialise 10 messages (black box)', t_ser)]
+    for name, t in rows:
+        p50, p99, mx, mean = stats_us(t)
+        print(f'| {name} | {len(t)} | {p50:.1f} | {p99:.1f} | {mx:.1f} | {mean:.1f} |')
+    p99 = stats_us(t_mon)[1]
+    print()
+    print(f'core p99 {p99:.1f} µs: {"meets" if p99 < 1000 else "MISSES"} the 1 ms target '
+          f'({1e6 / RATE_HZ:.0f} µs between samples at {RATE_HZ} Hz).')
+    return 0 if p99 < 1000 else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,80 @@
+"""When the monitor's outputs are published: one rule for the live node and for the replay.
+
+Rule (stamps only, no wall clock):
+
+* After every IMU update: all typed outputs (``conversions.output_messages``: level, margins,
+  time to rollover, ROPS energy and ratio, tilt, max speed, stop) and ``/rollover/status``.
+* After a CAN update (slope, speed): nothing, unless the level changed; the CAN value shows
+  in the next IMU output.
+* The clock ticks every ``TICK_PERIOD_S`` of stamp time (the node: a timer; the replay: a
+  fixed grid of recording time, through gaps). A tick re-evaluates staleness; it publishes
+  the typed outputs and the status only when no IMU update came since the previous tick
+  (the IMU is silent: SENSOR_FAULT must still be published) or when the level changed.
+* ``/diagnostics`` (``DiagnosticArray`` of ``Monitor.diagnostics``) on the first tick, then
+  every ``diagnostics.period_s`` on the tick grid, and at once on every level change.
+
+``OutputSchedule`` applies the rule and returns the messages as plain
+``(topic, msgtype, stamp_ns, fields)`` tuples; each shell turns them into its own messages.
+"""
+from __future__ import annotations
+
+from rollover_monitor import conversions
+
+#: period of the monitor's clock tick (stamp time), s
+TICK_PERIOD_S = 0.02
+TICK_PERIOD_NS = int(TICK_PERIOD_S * 1e9)
+
+
+class OutputSchedule:
+    """Decides, after each monitor step, which output messages are published."""
+
+    def __init__(self, monitor, diagnostics_period_s: float = 1.0, node: str = 'rollover_monitor'):
+        self.monitor = monitor
+        self.node = node
+        self.diag_period_ns = max(int(round(diagnostics_period_s * 1e9)), 1)
+        self.next_diag_ns: int | None = None
+        self._imu_since_tick = False
+        self._last_level = None
+
+    def _level_changed(self, out) -> bool:
+        changed = self._last_level is not None and out.level != self._last_level
+        self._last_level = out.level
+        return changed
+
+    def _typed(self, out) -> list:
+        msgs = conversions.output_messages(out)
+        msgs.append(conversions.status_message(self.monitor.risk_diagnostic(out.stamp_ns, self.node), out.stamp_ns))
+        return msgs
+
+    def _diagnostics(self, stamp_ns) -> tuple:
+        return conversions.diagnostics_message(self.monitor.diagnostics(stamp_ns, self.node), stamp_ns)
+
+    def after_update(self, out) -> list:
+        """Messages to publish after ``update_imu`` / ``update_measurement`` returned `out`."""
+        changed = self._level_changed(out)
+        msgs = []
+        if out.source == 'imu':
+            self._imu_since_tick = True
+            msgs = self._typed(out)
+        elif changed:
+            msgs = self._typed(out)
+        if changed:
+            msgs.append(self._diagnostics(out.stamp_ns))
+        return msgs
+
+    def after_tick(self, out) -> list:
+        """Messages to publish after ``tick`` returned `out`."""
+        changed = self._level_changed(out)
+        msgs = []
+        if changed or not self._imu_since_tick:
+            msgs = self._typed(out)
+        self._imu_since_tick = False
+        due = self.next_diag_ns is None or out.stamp_ns >= self.next_diag_ns
+        if changed or due:
+            msgs.append(self._diagnostics(out.stamp_ns))
+        if due:
+            if self.next_diag_ns is None:
+                self.next_diag_ns = out.stamp_ns
+            while self.next_diag_ns <= out.stamp_ns:
+                self.next_diag_ns += self.diag_period_ns
+        return msgs

@@ -1,0 +1,160 @@
+"""The PARAMS table (rollover_monitor.settings) as ROS 2 parameters of the node.
+
+Every entry is declared with a ``ParameterDescriptor``: its description (plus the range and
+"[read-only]" in the text, so that ``ros2 param describe`` shows everything), ``read_only``, and a
+``floating_point_range`` / ``integer_range`` when the table gives bounds. Values come from
+``--ros-args --params-file config/monitor.yaml`` (nested YAML = dotted names) or ``-p``.
+
+At run time a set-parameters request is checked in the on-set callback (read-only names are
+refused with a reason, values are checked with ``settings.check_value``, speed advice as a whole
+is re-validated) and applied in the post-set callback, through ``on_change(name, value)``.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Callable
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
+                                SetParametersResult)
+
+from rollover_monitor.risk.assess import SpeedAdvice
+from rollover_monitor.settings import PARAM_BY_NAME, PARAMS, Param, SettingsError, check_value
+
+__all__ = ['descriptor', 'declare_all', 'ParameterGuard', 'ConfigurationError', 'RUNTIME_PARAMS']
+
+#: Parameters that may change while the node runs (the others are read-only).
+RUNTIME_PARAMS = tuple(p.name for p in PARAMS if not p.read_only)
+
+
+class ConfigurationError(RuntimeError):
+    """A parameter from the command line or params file cannot be used: the node does not start."""
+
+
+def _ros_type(p: Param) -> int:
+    d = p.default
+    if isinstance(d, bool):
+        return ParameterType.PARAMETER_BOOL
+    if isinstance(d, int):
+        return ParameterType.PARAMETER_INTEGER
+    if isinstance(d, float):
+        return ParameterType.PARAMETER_DOUBLE
+    if isinstance(d, list):
+        if all(isinstance(v, bool) for v in d) and d:
+            return ParameterType.PARAMETER_BOOL_ARRAY
+        if all(isinstance(v, int) and not isinstance(v, bool) for v in d) and d:
+            return ParameterType.PARAMETER_INTEGER_ARRAY
+        if all(isinstance(v, str) for v in d) and d:
+            return ParameterType.PARAMETER_STRING_ARRAY
+        return ParameterType.PARAMETER_DOUBLE_ARRAY
+    return ParameterType.PARAMETER_STRING
+
+
+def _range_text(p: Param) -> str:
+    if p.lo is None and p.hi is None:
+        return ''
+    return f' [{p.lo:g} .. {p.hi:g}]'
+
+
+def descriptor(p: Param) -> ParameterDescriptor:
+    """The ParameterDescriptor of one PARAMS entry."""
+    desc = ParameterDescriptor(name=p.name, type=_ros_type(p), read_only=bool(p.read_only))
+    desc.description = p.description + _range_text(p) + (' [read-only]' if p.read_only else '')
+    if p.lo is not None and p.hi is not None:
+        if desc.type == ParameterType.PARAMETER_DOUBLE:
+            desc.floating_point_range = [FloatingPointRange(from_value=float(p.lo), to_value=float(p.hi), step=0.0)]
+        elif desc.type == ParameterType.PARAMETER_INTEGER:
+            desc.integer_range = [IntegerRange(from_value=int(p.lo), to_value=int(p.hi), step=1)]
+    return desc
+
+
+def _plain(value):
+    """rclpy parameter values -> plain python (arrays become lists)."""
+    if isinstance(value, (str, bool, int, float)) or value is None:
+        return value
+    try:
+        return list(value)
+    except TypeError:
+        return value
+
+
+def declare_all(node) -> dict:
+    """Declare every PARAMS entry on `node`; return the validated values by name.
+
+    Raises ConfigurationError naming the parameter when an override has the wrong type, is out
+    of range or fails ``check_value``.
+    """
+    values = {}
+    for p in PARAMS:
+        try:
+            param = node.declare_parameter(p.name, p.default, descriptor(p))
+        except Exception as exc:  # noqa: BLE001 - InvalidParameterTypeException, InvalidParameterValueException
+            raise ConfigurationError(f'parameter "{p.name}": {type(exc).__name__}: {exc}') from None
+        try:
+            values[p.name] = check_value(p.name, _plain(param.value))
+        except SettingsError as exc:
+            raise ConfigurationError(str(exc)) from None
+    return values
+
+
+class ParameterGuard:
+    """Validates set-parameter requests (on-set callback) and applies them (post-set callback).
+
+    ``values``: the current validated values (updated on every accepted change).
+    ``on_change(name, value)``: called after a change was accepted, for the runtime ones.
+    """
+
+    def __init__(self, node, values: dict, on_change: Callable[[str, object], None]):
+        self.node = node
+        self.values = values
+        self.on_change = on_change
+        self.rejected = 0
+        self.applied = 0
+        node.add_on_set_parameters_callback(self.validate)
+        node.add_post_set_parameters_callback(self.apply)
+
+    def validate(self, params) -> SetParametersResult:
+        proposed = dict(self.values)
+        for prm in params:
+            name = prm.name
+            if name == 'use_sim_time':
+                continue
+            spec = PARAM_BY_NAME.get(name)
+            if spec is None:
+                continue                      # not ours (e.g. qos overrides): rclpy decides
+            if spec.read_only:
+                return self._reject(f'parameter "{name}" is read-only: it changes only with a restart')
+            try:
+                proposed[name] = check_value(name, _plain(prm.value))
+            except SettingsError as exc:
+                return self._reject(str(exc))
+        try:
+            advice_from(proposed)
+        except (TypeError, ValueError) as exc:
+            return self._reject(f'speed advice: {exc}')
+        return SetParametersResult(successful=True, reason='')
+
+    def _reject(self, reason: str) -> SetParametersResult:
+        self.rejected += 1
+        self.node.get_logger().warning(f'parameter change refused: {reason}')
+        return SetParametersResult(successful=False, reason=reason)
+
+    def apply(self, params) -> None:
+        for prm in params:
+            spec = PARAM_BY_NAME.get(prm.name)
+            if spec is None or spec.read_only:
+                continue
+            value = check_value(prm.name, _plain(prm.value))
+            self.values[prm.name] = value
+            self.applied += 1
+            self.on_change(prm.name, value)
+
+
+def advice_from(values: dict) -> SpeedAdvice:
+    """SpeedAdvice of the advice.* values."""
+    kwargs = {k[len('advice.'):]: v for k, v in values.items() if k.startswith('advice.')}
+    return SpeedAdvice(**kwargs)
+
+
+def with_advice(settings, advice: SpeedAdvice):
+    """MonitorSettings with new speed advice (the settings are frozen)."""
+    return replace(settings, advice=advice)

@@ -1,0 +1,190 @@
+"""Parameters of the node: declaration from the PARAMS table, runtime changes through the
+set_parameters service (what `ros2 param set` calls), and the node started from
+config/monitor.yaml as a subprocess, stopped with SIGINT."""
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from rcl_interfaces.msg import ParameterType
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+
+from rollover_monitor import topics
+from rollover_monitor.monitor import DIAG_STALE
+from rollover_monitor.risk.levels import Level
+from rollover_monitor.ros.testing import Harness, diag_level, init_context, test_domain_id, unique
+from rollover_monitor.settings import PARAMS, load_params_file
+
+ROOT = Path(__file__).resolve().parents[1]
+PARAMS_FILE = ROOT / 'config' / 'monitor.yaml'
+
+
+@pytest.fixture(scope='module')
+def context():
+    import rclpy
+    ctx = init_context()
+    yield ctx
+    rclpy.shutdown(context=ctx)
+
+
+@pytest.fixture
+def harness(context):
+    h = Harness(context, {'can.enabled': False, 'inputs.require_speed': False})
+    yield h
+    h.close()
+
+
+def set_params(h, **values):
+    """Call /rollover_monitor/set_parameters like `ros2 param set` (dots given as __)."""
+    client = h.probe.create_client(SetParameters, f'/{h.node.get_name()}/set_parameters')
+    try:
+        assert h.spin_until(client.service_is_ready, 5.0)
+        req = SetParameters.Request()
+        req.parameters = [Parameter(k.replace('__', '.'), value=v).to_parameter_msg() for k, v in values.items()]
+        future = client.call_async(req)
+        assert h.spin_until(future.done, 5.0)
+        return future.result().results
+    finally:
+        h.probe.destroy_client(client)
+
+
+def test_every_param_declared_with_description_and_range(harness):
+    node = harness.node
+    for p in PARAMS:
+        assert node.has_parameter(p.name), p.name
+        d = node.describe_parameter(p.name)
+        assert d.description.startswith(p.description), p.name
+        assert d.read_only == p.read_only, p.name
+        if p.lo is not None:
+            assert d.type == ParameterType.PARAMETER_DOUBLE
+            assert len(d.floating_point_range) == 1, p.name
+            r = d.floating_point_range[0]
+            assert (r.from_value, r.to_value) == (p.lo, p.hi), p.name
+            assert f'[{p.lo:g} .. {p.hi:g}]' in d.description
+        if p.read_only:
+            assert d.description.endswith('[read-only]')
+        value = node.get_parameter(p.name).value
+        if p.name in ('can.enabled', 'inputs.require_speed', 'blackbox.directory'):   # set by the fixture
+            continue
+        if isinstance(p.default, list):
+            assert list(value) == p.default
+        else:
+            assert value == p.default, p.name
+
+
+def test_read_only_parameter_cannot_be_set(harness):
+    before = harness.node.monitor.settings.thresholds.danger_margin_deg
+    res = set_params(harness, thresholds__danger_margin_deg=6.0)
+    assert len(res) == 1 and not res[0].successful
+    assert 'read-only' in res[0].reason
+    assert harness.node.get_parameter('thresholds.danger_margin_deg').value == before
+    assert harness.node.monitor.settings.thresholds.danger_margin_deg == before
+    # also directly through rclpy
+    res = harness.node.set_parameters([Parameter('inputs.imu_timeout_s', value=1.0)])
+    assert not res[0].successful
+
+
+def test_out_of_range_or_wrong_type_runtime_parameter_rejected(harness):
+    res = set_params(harness, advice__caution_factor=1.5)           # range [0, 1]
+    assert not res[0].successful and res[0].reason
+    res = set_params(harness, diagnostics__period_s=0.0)           # range [0.05, 10]
+    assert not res[0].successful
+    res = set_params(harness, advice__max_speed='fast')
+    assert not res[0].successful
+    res = set_params(harness, advice__max_speed=math.nan)
+    assert not res[0].successful
+    assert harness.node.monitor.risk.advice.caution_factor == 0.6
+    assert harness.node.get_parameter('advice.max_speed').value == 3.0
+
+
+def test_valid_runtime_parameters_accepted_and_applied(harness):
+    h = harness
+    for _ in range(60):
+        h.publish_imu(0.0)
+        h.spin_for(0.005)
+    assert h.levels()[-1] == Level.OK
+    assert h.received[topics.MAX_SPEED][-1].msg.data == pytest.approx(3.0)
+    res = set_params(h, advice__max_speed=2.0, diagnostics__period_s=0.2, blackbox__enabled=False)
+    assert all(r.successful for r in res), [r.reason for r in res]
+    assert h.node.monitor.risk.advice.max_speed == 2.0
+    assert h.node.monitor.settings.advice.max_speed == 2.0
+    assert h.node.blackbox.enabled is False
+    assert h.node.schedule.diag_period_ns == 200_000_000
+    for _ in range(20):
+        h.publish_imu(0.0)
+        h.spin_for(0.005)
+    assert h.received[topics.MAX_SPEED][-1].msg.data == pytest.approx(2.0)
+    n = len(h.received[topics.DIAGNOSTICS])
+    h.spin_for(0.7)
+    assert len(h.received[topics.DIAGNOSTICS]) - n >= 2               # now every 0.2 s
+    node_diag = h.find_diagnostic(': node')
+    assert {kv.key: kv.value for kv in node_diag.values}['parameter_changes'] == '3'
+
+
+def _env():
+    env = dict(os.environ)
+    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID=str(test_domain_id()),
+               PYTHONUNBUFFERED='1')
+    return env
+
+
+def test_node_starts_from_params_file_as_subprocess_and_stops_on_sigint(context, tmp_path):
+    assert load_params_file(PARAMS_FILE)             # the file is valid for the replay too
+    cmd = [sys.executable, '-m', 'rollover_monitor.ros.node', '--ros-args', '--params-file', str(PARAMS_FILE),
+           '-p', 'can.interface:=virtual', '-p', f'can.channel:={unique("rollover_params")}',
+           '-p', 'diagnostics.period_s:=0.2', '-p', f'blackbox.directory:={tmp_path}']
+    proc = subprocess.Popen(cmd, env=_env(), cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    probe = None
+    try:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        from rollover_monitor.ros.messages import message_class, qos_for_topic
+        probe = rclpy.create_node(unique('param_probe'), context=context)
+        got = {'level': [], 'diag': []}
+        probe.create_subscription(message_class('std_msgs/msg/UInt8'), topics.LEVEL,
+                                  lambda m: got['level'].append(m.data), qos_for_topic(topics.LEVEL))
+        probe.create_subscription(message_class('diagnostic_msgs/msg/DiagnosticArray'), topics.DIAGNOSTICS,
+                                  lambda m: got['diag'].append(m), qos_for_topic(topics.DIAGNOSTICS))
+        ex = SingleThreadedExecutor(context=context)
+        ex.add_node(probe)
+        end = time.monotonic() + 20.0
+        while time.monotonic() < end and proc.poll() is None:
+            ex.spin_once(timeout_sec=0.01)
+            if got['level'] and got['diag']:
+                break
+        assert proc.poll() is None, proc.communicate()
+        assert got['level'] and got['level'][-1] == Level.SENSOR_FAULT, got['level']
+        names = {st.name: diag_level(st) for st in got['diag'][-1].status}
+        assert names['rollover_monitor: imu'] == DIAG_STALE
+        assert 'rollover_monitor: can bus' in names
+        ex.remove_node(probe)
+        ex.shutdown()
+    finally:
+        if probe is not None:
+            probe.destroy_node()
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+        try:
+            out, err = proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, err = proc.communicate()
+            pytest.fail(f'node did not stop on SIGINT: {err}')
+    assert proc.returncode == 0, err
+    assert 'Traceback' not in err, err
+    assert 'rollover monitor up' in err + out
+
+
+def test_bad_parameter_value_stops_startup_with_a_message():
+    cmd = [sys.executable, '-m', 'rollover_monitor.ros.node', '--ros-args', '--params-file', str(PARAMS_FILE),
+           '-p', 'can.enabled:=false', '-p', 'thresholds.danger_margin_deg:=200.0']
+    proc = subprocess.run(cmd, env=_env(), cwd=ROOT, capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 2, proc.stderr
+    assert 'thresholds.danger_margin_deg' in proc.stderr and 'not started' in proc.stderr
+    assert 'Traceback' not in proc.stderr
