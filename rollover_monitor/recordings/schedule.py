@@ -6,7 +6,8 @@ Rule (stamps only, no wall clock):
   time to rollover, ROPS energy and ratio, tilt, max speed, stop) and ``/rollover/status``.
 * After a CAN update (slope, speed): nothing, unless the level changed; the CAN value shows
   in the next IMU output.
-* The clock ticks every ``TICK_PERIOD_S`` of stamp time (the node: a timer; the replay: a
+* The clock ticks every ``tick_period_s(inputs)`` of stamp time (``TICK_PERIOD_S``, shorter
+  when an input timeout is below two ticks; the node: a timer on the ROS clock; the replay: a
   fixed grid of recording time, through gaps). A tick re-evaluates staleness; it publishes
   the typed outputs and the status only when no IMU update came since the previous tick
   (the IMU is silent: SENSOR_FAULT must still be published) or when the level changed.
@@ -23,6 +24,13 @@ from rollover_monitor import conversions
 #: period of the monitor's clock tick (stamp time), s
 TICK_PERIOD_S = 0.02
 TICK_PERIOD_NS = int(TICK_PERIOD_S * 1e9)
+
+
+def tick_period_s(inputs) -> float:
+    """The tick period for an ``InputPolicy``: ``TICK_PERIOD_S``, or half the shortest input
+    timeout when that is shorter (so a silent input is seen within its timeout), >= 1 ms."""
+    timeouts = [inputs.imu_timeout_s, inputs.speed_timeout_s, inputs.slope_timeout_s]
+    return min(TICK_PERIOD_S, max(min(timeouts) / 2.0, 0.001))
 
 
 class OutputSchedule:

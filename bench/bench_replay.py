@@ -1,0 +1,155 @@
+"""Benchmark: replay throughput (messages/s) next to the raw rosbags read + deserialise rate of the
+same bag (the ceiling of any offline replay), and where the replay's time goes.
+
+The bag (written once into a temporary directory) is a long synthetic drive on a side slope:
+``--seconds`` x 200 Hz IMU (default 250 s = 50,000 IMU messages) + 10 Hz CAN slope + 20 Hz wheel
+speed. The ceiling is ``AnyReader.messages()`` + ``deserialize()`` over every message. The replay
+is ``rollover_monitor.recordings.replay.replay`` with its defaults (every output topic written,
+report plots, summary), timed end to end; its parts are timed by wrapping the functions that do
+them (wrapper overhead < 1 us per call).
+
+    .venv/bin/python bench/bench_replay.py [--seconds 250] [--storage mcap|sqlite3]
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import platform
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import os  # noqa: E402
+
+os.environ.setdefault('MPLBACKEND', 'Agg')
+
+from rosbags.highlevel import AnyReader  # noqa: E402
+
+from rollover_monitor.monitor import Monitor  # noqa: E402
+from rollover_monitor.paths import default_tractor_file  # noqa: E402
+import rollover_monitor.plots.recording as plots  # noqa: E402
+from rollover_monitor.recordings import bagmsg, synthetic  # noqa: E402
+from rollover_monitor.recordings import replay as replay_mod  # noqa: E402
+from rollover_monitor.recordings.bag import BagWriter  # noqa: E402
+from rollover_monitor.recordings.schedule import OutputSchedule  # noqa: E402
+from rollover_monitor.tractor import load_tractor  # noqa: E402
+
+
+def drive_profile(t):
+    """Roll (rad) and rate: 8 deg side slope with slow 6 deg waves and a little texture."""
+    roll = math.radians(8.0 + 6.0 * math.sin(2 * math.pi * t / 30.0) + 0.5 * math.sin(2 * math.pi * 1.3 * t))
+    rate = math.radians(6.0 * 2 * math.pi / 30.0 * math.cos(2 * math.pi * t / 30.0)
+                        + 0.5 * 2 * math.pi * 1.3 * math.cos(2 * math.pi * 1.3 * t))
+    return roll, rate
+
+
+def write_bench_bag(path, seconds, storage):
+    msgs = synthetic.tip_messages(seconds, imu_rate=200.0, profile=drive_profile, speed=2.0)
+    synthetic.write_bag(path, msgs, storage=storage)
+    return len(msgs), sum(1 for m in msgs if m[0] == '/imu/data')
+
+
+def ceiling(path):
+    t0 = time.perf_counter()
+    n = 0
+    with AnyReader([Path(path)], default_typestore=bagmsg.typestore()) as r:
+        for conn, _t, raw in r.messages():
+            r.deserialize(raw, conn.msgtype)
+            n += 1
+    return n, time.perf_counter() - t0
+
+
+class Timers:
+    def __init__(self):
+        self.t = defaultdict(float)
+        self.n = defaultdict(int)
+        self._undo = []
+
+    def wrap(self, owner, name, key):
+        fn = getattr(owner, name)
+        t, n = self.t, self.n
+        perf = time.perf_counter
+
+        def timed(*a, **k):
+            t0 = perf()
+            try:
+                return fn(*a, **k)
+            finally:
+                t[key] += perf() - t0
+                n[key] += 1
+        setattr(owner, name, timed)
+        self._undo.append((owner, name, fn))
+
+    def restore(self):
+        for owner, name, fn in reversed(self._undo):
+            setattr(owner, name, fn)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--seconds', type=float, default=250.0, help='recording length (200 Hz IMU), default 250 s')
+    ap.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
+    args = ap.parse_args(argv)
+    tractor = load_tractor(default_tractor_file())
+    with tempfile.TemporaryDirectory(prefix='bench_replay_') as tmp:
+        bag = Path(tmp) / 'bag'
+        t0 = time.perf_counter()
+        n_msgs, n_imu = write_bench_bag(bag, args.seconds, args.storage)
+        t_write = time.perf_counter() - t0
+        size = sum(p.stat().st_size for p in bag.iterdir())
+        print(f'rollover_monitor replay benchmark - Python {platform.python_version()} on {platform.machine()}')
+        print(f'bag: {n_msgs:,} messages ({n_imu:,} IMU at 200 Hz, {args.seconds:g} s), {args.storage}, '
+              f'{size / 1e6:.1f} MB (written in {t_write:.1f} s)')
+
+        n_ceil, t_ceil = ceiling(bag)
+        rate_ceil = n_ceil / t_ceil
+        print(f'ceiling: rosbags read + deserialise      {rate_ceil:10,.0f} msg/s  ({t_ceil:.2f} s)')
+
+        tm = Timers()
+        for name in ('update_imu', 'update_measurement', 'tick'):
+            tm.wrap(Monitor, name, 'monitor: estimator + risk')
+        for name in ('after_update', 'after_tick'):
+            tm.wrap(OutputSchedule, name, 'outputs: build messages, status, diagnostics')
+        tm.wrap(bagmsg, 'serialize', 'output bag: serialise')
+        tm.wrap(BagWriter, 'write', 'output bag: write (inputs + outputs)')
+        tm.wrap(plots, 'plot_report', 'report plots')
+        tm.wrap(replay_mod, 'build_summary', 'summary')
+        tm.wrap(replay_mod, 'write_summary', 'summary')
+        try:
+            t0 = time.perf_counter()
+            res = replay_mod.replay(bag, Path(tmp) / 'out', tractor=tractor)
+            t_replay = time.perf_counter() - t0
+        finally:
+            tm.restore()
+        rate = res.messages / t_replay
+        print(f'replay: monitor + all outputs + report   {rate:10,.0f} msg/s  ({t_replay:.2f} s, '
+              f'{sum(res.summary["outputs"].values()):,} output messages)')
+        print(f'ratio replay / ceiling: {rate / rate_ceil:.3f}   (target >= 0.5)')
+        print('where the replay time goes:')
+        accounted = 0.0
+        for key in ('monitor: estimator + risk', 'outputs: build messages, status, diagnostics',
+                    'output bag: serialise', 'output bag: write (inputs + outputs)', 'report plots', 'summary'):
+            t = tm.t.get(key, 0.0)
+            accounted += t
+            per = f'{t / n_imu * 1e6:7.1f} us per IMU message' if key != 'report plots' and key != 'summary' else ''
+            print(f'  {key:<48} {t:7.2f} s  {100 * t / t_replay:5.1f} %  {per}')
+        rest = t_replay - accounted
+        print(f'  {"read + deserialise + conversions + loop":<48} {rest:7.2f} s  {100 * rest / t_replay:5.1f} %  '
+              f'{rest / n_imu * 1e6:7.1f} us per IMU message')
+        mon = tm.t['monitor: estimator + risk']
+        print(f'monitor alone would allow at most {res.messages / mon:,.0f} msg/s '
+              f'({mon / tm.n["monitor: estimator + risk"] * 1e6:.0f} us per monitor step, '
+              f'{tm.n["monitor: estimator + risk"]:,} steps incl. {res.summary["ticks"]:,} ticks)')
+        if rate / rate_ceil < 0.5:
+            print('=> the 0.5 target is out of reach: the per-message Monitor step (EKF predict/update + risk '
+                  'assessment) alone costs ~{:.0f}x the ceiling\'s per-message read cost'.format(
+                      (mon / tm.n['monitor: estimator + risk']) / (t_ceil / n_ceil)))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

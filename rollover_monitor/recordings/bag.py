@@ -1,0 +1,373 @@
+"""Thin adapter around rosbags: read a rosbag2 bag (mcap or sqlite3) and write one.
+
+Reading: ``BagReader(path, remap)`` opens a bag directory (or a bare ``.mcap`` / ``.db3`` file)
+with ``rosbags.highlevel.AnyReader``; topic names are remapped as they are read
+(``--remap /old=/new``). A damaged MCAP file (no footer: a recorder that lost power, a copy cut
+short) is read with :mod:`mcap_salvage` up to the damage, and iteration then raises
+:class:`DamagedRecordingError`; a damaged sqlite3 file cannot be read at all (sqlite's page tree
+is not a stream) and raises at open.
+
+Writing: ``BagWriter(path, storage)`` creates a rosbag2 bag (version 9) with one connection per
+(topic, type), made on first use; mcap (default) or sqlite3.
+"""
+from __future__ import annotations
+
+import shutil
+import struct
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
+
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+from rosbags.typesys import get_types_from_idl, get_types_from_msg
+
+from rollover_monitor.recordings import bagmsg
+from rollover_monitor.recordings.errors import (BagOpenError, BagWriteError, DamagedRecordingError, RecordingError,
+                                                RemapError)
+from rollover_monitor.recordings.mcap_salvage import MAGIC, McapSalvage
+
+STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+_MCAP_MESSAGE = struct.Struct('<BQHIQQ')     # opcode 0x05, record length, channel, sequence, log time, publish time
+_SUFFIX = {'.mcap': 'mcap', '.db3': 'sqlite3'}
+
+
+def parse_remap(rules) -> dict:
+    """['/old=/new', ...] -> {'/old': '/new'}; raises RemapError naming the bad rule."""
+    out = {}
+    for rule in rules or ():
+        old, sep, new = str(rule).partition('=')
+        old, new = old.strip(), new.strip()
+        if not sep or not old.startswith('/') or not new.startswith('/') or len(old) < 2 or len(new) < 2:
+            raise RemapError(f'remap rule {rule!r} is not of the form /old_topic=/new_topic')
+        if old in out and out[old] != new:
+            raise RemapError(f'remap rules give {old} two names: {out[old]} and {new}')
+        out[old] = new
+    return out
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """One topic of a recording (after remapping)."""
+
+    name: str
+    original: str
+    msgtype: str
+    count: int | None
+    msgdef: str = ''
+    msgdef_format: str = 'ros2msg'
+    digest: str = ''
+
+
+@dataclass(frozen=True)
+class BagMessage:
+    topic: str            # remapped name
+    msgtype: str
+    log_ns: int           # the bag's receive time stamp
+    raw: bytes            # CDR bytes
+    info: TopicInfo
+
+
+def _storage_file(path: Path):
+    """(storage name, file) of a bag directory or file; None if neither."""
+    if path.is_file():
+        kind = _SUFFIX.get(path.suffix.lower())
+        if kind is None:
+            with path.open('rb') as fh:
+                kind = 'mcap' if fh.read(len(MAGIC)) == MAGIC else None
+        return (kind, path) if kind else None
+    if path.is_dir():
+        for suffix, kind in _SUFFIX.items():
+            files = sorted(path.glob(f'*{suffix}'))
+            if files:
+                return kind, files[0]
+    return None
+
+
+class BagReader:
+    """Messages of one rosbag2 recording in the bag's order (receive time), topics remapped."""
+
+    def __init__(self, path, remap: dict | None = None, ts=None):
+        self.path = Path(path)
+        self.remap = dict(remap or {})
+        self.ts = ts or bagmsg.typestore()
+        self._reader = None
+        self._salvage: McapSalvage | None = None
+        self.open_error: str | None = None
+        self.messages_read = 0
+        if not self.path.exists():
+            raise BagOpenError(f'{self.path}: no such bag (a rosbag2 directory or an .mcap / .db3 file)',
+                               path=self.path)
+        found = _storage_file(self.path)
+        if found is None:
+            raise BagOpenError(f'{self.path}: not a rosbag2 bag (no .mcap or .db3 storage file)', path=self.path)
+        self.storage, self.storage_file = found
+        self._open()
+
+    # ------------------------------------------------------------ opening
+    def _open(self):
+        errors = []
+        for target in ([self.path, self.storage_file] if self.path.is_dir() else [self.path]):
+            try:
+                reader = AnyReader([target], default_typestore=self.ts)
+                reader.open()
+            except Exception as exc:  # noqa: BLE001 - AnyReaderError and storage errors
+                errors.append(f'{exc}'.strip().splitlines()[0] if str(exc).strip() else type(exc).__name__)
+                continue
+            self._reader = reader
+            self.topics = self._topics_from_reader(reader)
+            return
+        self.open_error = errors[-1] if errors else 'unknown error'
+        if self.storage == 'mcap':
+            salvage = McapSalvage(self.storage_file)
+            channels = salvage.scan_channels()
+            if channels:
+                self._salvage = salvage
+                self.topics = self._topics_from_salvage(salvage)
+                return
+        raise BagOpenError(f'{self.storage_file}: cannot open the {self.storage} bag: {self.open_error}',
+                           path=self.storage_file)
+
+    def _name(self, topic):
+        return self.remap.get(topic, topic)
+
+    def _topics_from_reader(self, reader) -> dict:
+        topics = {}
+        for conn in reader.connections:
+            name = self._name(conn.topic)
+            fmt = 'ros2idl' if getattr(conn.msgdef.format, 'name', '') == 'IDL' else 'ros2msg'
+            prev = topics.get(name)
+            count = conn.msgcount + (prev.count if prev and prev.msgtype == conn.msgtype else 0)
+            if prev is not None and prev.msgtype != conn.msgtype:
+                raise RecordingError(f'{self.path}: topic {name} carries two types: {prev.msgtype} and {conn.msgtype}',
+                                     path=self.path, topic=name)
+            topics[name] = TopicInfo(name, conn.topic, conn.msgtype, count, conn.msgdef.data, fmt, conn.digest)
+        return topics
+
+    def _topics_from_salvage(self, salvage) -> dict:
+        topics = {}
+        for cid, ch in sorted(salvage.channels.items()):
+            name = self._name(ch.topic)
+            schema = ch.schema
+            fmt = 'ros2idl' if schema and schema.encoding == 'ros2idl' else 'ros2msg'
+            count = salvage.counts.get(cid, 0) + (topics[name].count if name in topics else 0)
+            topics[name] = TopicInfo(name, ch.topic, ch.msgtype, count, schema.data if schema else '', fmt, '')
+        return topics
+
+    # ------------------------------------------------------------ facts
+    @property
+    def damaged(self) -> bool:
+        """True when the bag is read by the salvage reader (its index or footer is missing)."""
+        return self._salvage is not None
+
+    @property
+    def message_count(self) -> int | None:
+        counts = [t.count for t in self.topics.values()]
+        return None if any(c is None for c in counts) else sum(counts)
+
+    def describe_topics(self) -> str:
+        ordered = sorted(self.topics.values(), key=lambda t: t.name)
+        return ', '.join(f'{t.name} ({t.msgtype}, {t.count} msgs)' for t in ordered) or 'none'
+
+    # ------------------------------------------------------------ reading
+    def messages(self) -> Iterator[BagMessage]:
+        """Every message; on damage, yields all intact ones first, then raises DamagedRecordingError."""
+        self.messages_read = 0
+        if self._salvage is not None:
+            by_topic = {t.original: t for t in self.topics.values()}
+            for ch, log_ns, raw in self._salvage.messages():
+                info = by_topic.get(ch.topic)
+                if info is None:
+                    continue
+                self.messages_read += 1
+                yield BagMessage(info.name, ch.msgtype, log_ns, raw, info)
+            dmg = self._salvage.damage
+            if dmg is None:          # the data section is complete; only the summary / footer is missing
+                return
+            raise DamagedRecordingError(
+                f'{self.storage_file}: damaged mcap ({dmg.why} at byte {dmg.offset} of {self._salvage.size}); '
+                f'{self.messages_read} messages before the damage were replayed', path=self.storage_file,
+                messages_read=self.messages_read, offset=dmg.offset)
+        by_topic = {t.original: t for t in self.topics.values()}
+        try:
+            for conn, log_ns, raw in self._reader.messages():
+                info = by_topic[conn.topic]
+                self.messages_read += 1
+                yield BagMessage(info.name, conn.msgtype, log_ns, bytes(raw), info)
+        except Exception as exc:  # noqa: BLE001 - ReaderError, sqlite3.DatabaseError, zstd errors
+            raise DamagedRecordingError(
+                f'{self.storage_file}: damaged {self.storage} bag after {self.messages_read} messages: '
+                f'{str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__}',
+                path=self.storage_file, messages_read=self.messages_read) from None
+
+    def deserialize(self, raw, msgtype):
+        if self._reader is not None:
+            return self._reader.deserialize(raw, msgtype)
+        return self.ts.deserialize_cdr(raw, msgtype)
+
+    def close(self):
+        if self._reader is not None:
+            try:
+                self._reader.close()
+            except Exception:  # noqa: BLE001
+                pass
+            self._reader = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def is_bag_dir(path: Path) -> bool:
+    """A directory that holds only rosbag2 files (metadata.yaml, .mcap, .db3 and sqlite side files)."""
+    path = Path(path)
+    if not path.is_dir():
+        return False
+    names = [p for p in path.iterdir()]
+    ok = {'.mcap', '.db3', '.yaml', '.db3-shm', '.db3-wal', '.zstd'}
+    return bool(names) and all(p.is_file() and (p.suffix in ok or p.name.endswith(('-shm', '-wal'))) for p in names)
+
+
+def remove_bag(path: Path) -> None:
+    """Delete an earlier output bag; refuses a directory that holds anything but bag files."""
+    path = Path(path)
+    if not path.exists():
+        return
+    if not is_bag_dir(path):
+        raise BagWriteError(f'{path} exists and is not a bag written by this program: not overwriting', path=path)
+    shutil.rmtree(path)
+
+
+def _fast_writer_class():
+    """rosbags' Writer with a leaner MCAP message write (same bytes: checked in the tests).
+
+    rosbags builds every message record through a BytesIO and five small writes; here one
+    struct.pack does it. Falls back to the stock writer if rosbags' internals differ.
+    """
+    try:
+        from rosbags.rosbag2.storage_mcap import McapWriter
+    except ImportError:          # pragma: no cover
+        return Writer
+
+    class FastMcapWriter(McapWriter):
+        def write(self, connection, timestamp, data):
+            if timestamp < self.message_start_time:
+                self.message_start_time = timestamp
+            if timestamp > self.message_end_time:
+                self.message_end_time = timestamp
+            self.channel_stats[connection.id] += 1
+            chunk = self.chunk
+            if timestamp < chunk.message_start_time:
+                chunk.message_start_time = timestamp
+            if timestamp > chunk.message_end_time:
+                chunk.message_end_time = timestamp
+            bio = chunk.bio
+            pos = bio.tell()
+            chunk.msgs[connection.id].append((timestamp, pos))
+            bio.write(_MCAP_MESSAGE.pack(0x05, 22 + len(data), connection.id, 0, timestamp, timestamp))
+            bio.write(data)
+            if pos + 31 + len(data) > 2**20:
+                self.close_chunk()
+
+    class FastWriter(Writer):
+        STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: FastMcapWriter}
+
+    return FastWriter
+
+
+FastWriter = _fast_writer_class()
+
+
+class BagWriter:
+    """A rosbag2 bag being written; connections are made on first use of a (topic, type).
+
+    ``fast=True`` (default) writes MCAP message records with one struct.pack (see
+    ``_fast_writer_class``); the bytes are the same as rosbags' own writer gives.
+    """
+
+    def __init__(self, path, storage: str = 'mcap', compress: bool = False, ts=None, fast: bool = True):
+        if storage not in STORAGES:
+            raise BagWriteError(f'unknown storage {storage!r}: choose mcap or sqlite3', path=path)
+        self.path = Path(path)
+        self.storage = storage
+        self.ts = ts or bagmsg.typestore()
+        self._conns = {}
+        self.counts: dict[str, int] = {}
+        self._extra_ts = None
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            cls = FastWriter if fast else Writer
+            self._writer = cls(self.path, version=9, storage_plugin=STORAGES[storage])
+            if compress and storage == 'mcap':
+                self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+            self._writer.open()
+        except Exception as exc:  # noqa: BLE001 - WriterError, OSError
+            raise BagWriteError(f'cannot create bag {self.path}: {exc}', path=self.path) from None
+        self.closed = False
+
+    def set_custom_data(self, key: str, value: str) -> None:
+        self._writer.set_custom_data(key, str(value))
+
+    def _connection(self, topic, msgtype, msgdef='', msgdef_format='ros2msg', digest=''):
+        key = (topic, msgtype)
+        conn = self._conns.get(key)
+        if conn is not None:
+            return conn
+        try:
+            if msgtype in self.ts.types:
+                conn = self._writer.add_connection(topic, msgtype, typestore=self.ts)
+            else:
+                conn = self._writer.add_connection(topic, msgtype, msgdef=msgdef or '',
+                                                   rihs01=digest or self._hash(msgtype, msgdef, msgdef_format))
+        except Exception as exc:  # noqa: BLE001
+            raise BagWriteError(f'{self.path}: cannot add topic {topic} ({msgtype}): {exc}', path=self.path,
+                                topic=topic) from None
+        self._conns[key] = conn
+        self.counts.setdefault(topic, 0)
+        return conn
+
+    def _hash(self, msgtype, msgdef, fmt):
+        """RIHS01 hash of a type the Jazzy typestore does not know, from its stored definition."""
+        if not msgdef:
+            return 'RIHS01_' + '0' * 64
+        try:
+            from rosbags.typesys import Stores, get_typestore
+            if self._extra_ts is None:
+                self._extra_ts = get_typestore(Stores.ROS2_JAZZY)
+            types = get_types_from_idl(msgdef) if fmt == 'ros2idl' else get_types_from_msg(msgdef, msgtype)
+            self._extra_ts.register(types)
+            return self._extra_ts.hash_rihs01(msgtype)
+        except Exception:  # noqa: BLE001 - a definition rosbags cannot parse: keep the data, no hash
+            return 'RIHS01_' + '0' * 64
+
+    def write(self, topic: str, msgtype: str, stamp_ns: int, raw, info: TopicInfo | None = None) -> None:
+        conn = self._conns.get((topic, msgtype))
+        if conn is None:
+            conn = self._connection(topic, msgtype, *((info.msgdef, info.msgdef_format, info.digest) if info else ()))
+        stamp_ns = int(stamp_ns)
+        wr = self._writer
+        wr.storage.write(conn, stamp_ns, raw)      # Writer.write minus its O(connections) membership check
+        wr.counts[conn.id] += 1
+        if stamp_ns < wr.min_timestamp:
+            wr.min_timestamp = stamp_ns
+        if stamp_ns > wr.max_timestamp:
+            wr.max_timestamp = stamp_ns
+        self.counts[topic] += 1
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self._writer.close()
+        except Exception as exc:  # noqa: BLE001
+            raise BagWriteError(f'cannot finish bag {self.path}: {exc}', path=self.path) from None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

@@ -1,0 +1,235 @@
+"""Plain dicts <-> rosbags messages and CDR bytes (the bag side of ``rollover_monitor.conversions``).
+
+``conversions`` describes every message the monitor publishes as ``(topic, msgtype, stamp_ns,
+fields)`` with nested plain dicts. Here those dicts become rosbags message objects (built from
+the typestore's field definitions, so any ROS 2 Jazzy type works) and CDR bytes. A missing field
+gets the ROS default (0, 0.0, '', False, empty sequence, zero array).
+
+The types published at the IMU rate (std_msgs Float64 / UInt8 / Bool, geometry_msgs
+Vector3Stamped, diagnostic_msgs DiagnosticStatus / DiagnosticArray) are packed directly with
+``struct``; the tests check those bytes against rosbags' own serialiser.
+"""
+from __future__ import annotations
+
+import struct
+from functools import lru_cache
+
+import numpy as np
+from rosbags.typesys import Stores, get_typestore
+
+_NUMPY = {
+    'bool': np.bool_, 'byte': np.uint8, 'char': np.uint8, 'int8': np.int8, 'uint8': np.uint8,
+    'int16': np.int16, 'uint16': np.uint16, 'int32': np.int32, 'uint32': np.uint32,
+    'int64': np.int64, 'uint64': np.uint64, 'float32': np.float32, 'float64': np.float64,
+}
+_DEFAULT = {'bool': False, 'string': '', 'wstring': '', 'float32': 0.0, 'float64': 0.0}
+
+# Nodetype values of rosbags.typesys (BASE, NAME, ARRAY, SEQUENCE)
+_BASE, _NAME, _ARRAY, _SEQUENCE = 1, 2, 3, 4
+_CDR_LE = b'\x00\x01\x00\x00'
+
+
+@lru_cache(maxsize=1)
+def typestore():
+    """The ROS 2 Jazzy typestore shared by the readers and writers of this package."""
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def _base_value(kind: str, value):
+    if value is None:
+        return _DEFAULT.get(kind, 0)
+    if kind in ('string', 'wstring'):
+        return str(value)
+    if kind == 'bool':
+        return bool(value)
+    if kind in ('float32', 'float64'):
+        return float(value)
+    return int(value)
+
+
+def _compile_field(ts, node, desc):
+    nodetype = int(node)
+    if nodetype == _BASE:
+        kind = desc[0]
+        return lambda v: _base_value(kind, v)
+    if nodetype == _NAME:
+        sub = _builder(ts, desc)
+        return sub
+    sub_node, length = desc
+    sub_type = int(sub_node[0])
+    if sub_type == _BASE and sub_node[1][0] in _NUMPY:
+        dtype = _NUMPY[sub_node[1][0]]
+        if nodetype == _ARRAY:
+            return lambda v: (np.zeros(length, dtype=dtype) if v is None
+                              else np.asarray(v, dtype=dtype).reshape(length))
+        return lambda v: np.zeros(0, dtype=dtype) if v is None else np.asarray(v, dtype=dtype).reshape(-1)
+    item = _compile_field(ts, *sub_node)
+    if nodetype == _ARRAY:
+        return lambda v: [item(x) for x in (v if v is not None else [None] * length)]
+    return lambda v: [item(x) for x in (v or [])]
+
+
+_BUILDERS: dict = {}
+
+
+def _builder(ts, msgtype):
+    key = (id(ts), msgtype)
+    b = _BUILDERS.get(key)
+    if b is not None:
+        return b
+    cls = ts.types[msgtype]
+    _consts, fdefs = ts.fielddefs[msgtype]
+    slots = []
+
+    def build(value):
+        value = value or {}
+        return cls(**{name: conv(value.get(name)) for name, conv in slots})
+
+    _BUILDERS[key] = build      # registered before compiling the fields (recursive types)
+    for name, (node, desc) in fdefs:
+        slots.append((name, _compile_field(ts, node, desc)))
+    return build
+
+
+def build(msgtype: str, fields: dict, ts=None):
+    """A rosbags message object of `msgtype` from nested plain dicts (missing fields: defaults)."""
+    ts = ts or typestore()
+    if msgtype not in ts.types:
+        raise KeyError(f'unknown message type {msgtype}')
+    return _builder(ts, msgtype)(fields)
+
+
+# ---------------------------------------------------------------- fast paths (checked in tests)
+def _pack_float64(fields):
+    return struct.pack('<4sd', _CDR_LE, float(fields.get('data', 0.0)))
+
+
+def _pack_uint8(fields):
+    return struct.pack('<4sB', _CDR_LE, int(fields.get('data', 0)) & 0xFF)
+
+
+def _pack_bool(fields):
+    return struct.pack('<4s?', _CDR_LE, bool(fields.get('data', False)))
+
+
+def _pack_header(out: bytearray, header: dict) -> None:
+    stamp = header.get('stamp', {})
+    frame = str(header.get('frame_id', '')).encode()
+    out += struct.pack('<iII', int(stamp.get('sec', 0)), int(stamp.get('nanosec', 0)), len(frame) + 1)
+    out += frame + b'\x00'
+
+
+def _align(out: bytearray, n: int) -> None:
+    pad = (-(len(out) - 4)) % n       # CDR alignment counts from after the encapsulation header
+    out += b'\x00' * pad
+
+
+def _pack_vector3_stamped(fields):
+    out = bytearray(_CDR_LE)
+    _pack_header(out, fields.get('header', {}))
+    _align(out, 8)
+    v = fields.get('vector', {})
+    out += struct.pack('<3d', float(v.get('x', 0.0)), float(v.get('y', 0.0)), float(v.get('z', 0.0)))
+    return bytes(out)
+
+
+_U32 = struct.Struct('<I').pack
+_ZEROS = (b'', b'\x00', b'\x00\x00', b'\x00\x00\x00')
+
+
+def _pack_strings(out: bytearray, texts) -> None:
+    """CDR strings one after the other (each: 4-aligned uint32 length incl. NUL, bytes, NUL)."""
+    for text in texts:
+        data = text.encode() if isinstance(text, str) else str(text).encode()
+        pad = -(len(out) - 4) & 3
+        if pad:
+            out += _ZEROS[pad]
+        out += _U32(len(data) + 1)
+        out += data
+        out.append(0)
+
+
+def _pack_status_into(out: bytearray, st: dict) -> None:
+    out.append(int(st.get('level', 0)) & 0xFF)
+    _pack_strings(out, (st.get('name', ''), st.get('message', ''), st.get('hardware_id', '')))
+    values = st.get('values') or []
+    pad = -(len(out) - 4) & 3
+    if pad:
+        out += _ZEROS[pad]
+    out += _U32(len(values))
+    flat = []
+    for kv in values:
+        flat.append(kv.get('key', ''))
+        flat.append(kv.get('value', ''))
+    _pack_strings(out, flat)
+
+
+def _pack_diagnostic_status(fields):
+    out = bytearray(_CDR_LE)
+    _pack_status_into(out, fields)
+    return bytes(out)
+
+
+def _pack_diagnostic_array(fields):
+    out = bytearray(_CDR_LE)
+    _pack_header(out, fields.get('header', {}))
+    status = fields.get('status') or []
+    _align(out, 4)
+    out += struct.pack('<I', len(status))
+    for st in status:
+        _pack_status_into(out, st)
+    return bytes(out)
+
+
+FAST = {
+    'std_msgs/msg/Float64': _pack_float64,
+    'std_msgs/msg/UInt8': _pack_uint8,
+    'std_msgs/msg/Bool': _pack_bool,
+    'geometry_msgs/msg/Vector3Stamped': _pack_vector3_stamped,
+    'diagnostic_msgs/msg/DiagnosticStatus': _pack_diagnostic_status,
+    'diagnostic_msgs/msg/DiagnosticArray': _pack_diagnostic_array,
+}
+
+
+def serialize(msgtype: str, fields: dict, ts=None, fast: bool = True) -> bytes:
+    """CDR bytes (little endian, as rosbag2 stores them) of a message given as plain dicts."""
+    if fast and msgtype in FAST:
+        return FAST[msgtype](fields)
+    ts = ts or typestore()
+    return bytes(ts.serialize_cdr(build(msgtype, fields, ts), msgtype))
+
+
+def deserialize(raw, msgtype: str, ts=None):
+    """A rosbags message object from CDR bytes."""
+    ts = ts or typestore()
+    return ts.deserialize_cdr(raw, msgtype)
+
+
+def has_header(msgtype: str, ts=None) -> bool:
+    """True when the first field of `msgtype` is a std_msgs/Header (its stamp is at CDR bytes 4..12)."""
+    ts = ts or typestore()
+    try:
+        _consts, fdefs = ts.fielddefs[msgtype]
+    except KeyError:
+        return False
+    if not fdefs:
+        return False
+    _name, (node, desc) = fdefs[0]
+    return int(node) == _NAME and desc == 'std_msgs/msg/Header'
+
+
+def header_stamp_ns(raw) -> int | None:
+    """Header stamp of a CDR message whose first field is a std_msgs/Header (None if too short)."""
+    if len(raw) < 12:
+        return None
+    little = raw[1] == 1
+    sec, nsec = struct.unpack_from('<iI' if little else '>iI', raw, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+def with_header_stamp(raw, stamp_ns: int) -> bytes:
+    """A copy of CDR bytes with the std_msgs/Header stamp replaced (same length, same layout)."""
+    out = bytearray(raw)
+    little = out[1] == 1
+    struct.pack_into('<iI' if little else '>iI', out, 4, int(stamp_ns // 1_000_000_000), int(stamp_ns % 1_000_000_000))
+    return bytes(out)

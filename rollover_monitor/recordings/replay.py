@@ -1,0 +1,464 @@
+"""Replay a recording through the monitor, as fast as possible, deterministically.
+
+Inputs: a rosbag2 bag (``/imu/data`` and, usually, the decoded CAN topics ``/can/*``) and,
+optionally, raw CAN frames (from a candump ``.log`` / ``.asc``, opened by the caller through
+``rollover_monitor.canbus``) which are decoded here with ``J1939Decoder``. When CAN frames are
+given they are the CAN source: ``/can/*`` topics of the bag are then passed through, not fed.
+
+Order and time:
+
+* The bag is read in its own order (receive time: what the live node saw). CAN-log frames
+  are merged in by stamp; the merge key of a bag input message is its header stamp.
+* The monitor gets header stamps. A stamp not newer than the previous one of its topic is
+  *out of order*: counted, the first examples reported, and still given to the monitor
+  (which resets its filter on a backwards IMU stamp, as the live node would).
+* The monitor clock ticks at the node's period (``schedule.tick_period_s``) of recording time, through gaps
+  (up to ``MAX_TICK_GAP_S`` of ticks per gap, then the grid jumps and the jump is reported),
+  so staleness is evaluated exactly as often whatever the replay speed.
+* Outputs are published by ``OutputSchedule`` (the same rule as the node) and written to the
+  output bag at their stamps; inputs keep their bag receive times.
+
+Outputs in ``out_dir``: ``output_bag/`` (inputs, every output topic, passed-through topics;
+topics of the recording that the monitor publishes itself are kept as ``/recorded/...``),
+``report/*.png``, ``summary.json`` (byte-identical for identical inputs), ``summary.txt``,
+``blackbox/`` (with ``blackbox=True``).
+
+A damaged bag is replayed up to the damage; everything is written, the summary says
+``"complete": false``, and :class:`DamagedRecordingError` is raised at the end (its
+``result`` attribute holds the :class:`ReplayResult`).
+"""
+from __future__ import annotations
+
+import heapq
+import math
+import sys
+from array import array
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rollover_monitor import conversions, topics
+from rollover_monitor.monitor import Monitor
+from rollover_monitor.recordings import bagmsg
+from rollover_monitor.recordings.bag import BagReader, BagWriter, remove_bag
+from rollover_monitor.recordings.blackbox import BlackBox, should_trigger
+from rollover_monitor.recordings.errors import DamagedRecordingError, MissingTopicError, RecordingError, TopicTypeError
+from rollover_monitor.recordings.schedule import OutputSchedule, tick_period_s
+from rollover_monitor.recordings.summary import build_summary, write_summary
+from rollover_monitor.settings import build_settings, defaults
+
+MAX_TICK_GAP_S = 10.0
+MAX_EXAMPLES = 5
+INPUT_KINDS = conversions.TOPIC_KINDS       # the node's: imu, slope, wheel_speed, ground_speed
+RECORDED_PREFIX = '/recorded'
+_PROGRESS_EVERY = 500
+
+
+@dataclass
+class TopicCounts:
+    msgtype: str
+    source: str = 'bag'                  # 'bag' or 'can log'
+    role: str = 'input'                  # 'input' or 'passed through'
+    messages: int = 0
+    processed: int = 0
+    rejected: int = 0
+    passed_through: int = 0
+    out_of_order: int = 0
+    reasons: dict = field(default_factory=dict)
+    renamed_to: str | None = None
+    last_stamp: int | None = None
+
+    def reject(self, reason):
+        self.rejected += 1
+        self.reasons[reason] = self.reasons.get(reason, 0) + 1
+
+    def as_dict(self):
+        d = {'type': self.msgtype, 'source': self.source, 'role': self.role, 'messages': self.messages}
+        if self.role == 'input':
+            d.update(processed=self.processed, rejected=self.rejected,
+                     rejected_reasons=dict(sorted(self.reasons.items())), out_of_order=self.out_of_order)
+        else:
+            d['passed_through'] = self.passed_through
+            if self.renamed_to:
+                d['written_as'] = self.renamed_to
+        return d
+
+
+class Series:
+    """Time series of the published outputs (for the report plots), compact arrays."""
+
+    NAMES = ('t_ns', 'level', 'roll_deg', 'pitch_deg', 'tilt_deg', 'static_margin_deg', 'energy_margin_j',
+             'time_to_rollover_s', 'rops_energy_j', 'rops_energy_ratio', 'speed_mps', 'max_speed_mps')
+
+    def __init__(self):
+        for n in self.NAMES:
+            setattr(self, n, array('d'))
+        self.can_t_ns, self.can_roll_deg = array('d'), array('d')
+        self.acc_t_ns, self.acc_roll_deg = array('d'), array('d')
+
+    def add(self, out):
+        r, e = out.risk, out.estimate
+        self.t_ns.append(out.stamp_ns)
+        self.level.append(int(r.level))
+        self.roll_deg.append(math.degrees(e.roll) if e.initialised else math.nan)
+        self.pitch_deg.append(math.degrees(e.pitch) if e.initialised else math.nan)
+        tilt = r.tilt_deg if r.side != 'left' else -r.tilt_deg          # signed: + towards the right side
+        self.tilt_deg.append(tilt if math.isfinite(tilt) else math.nan)
+        self.static_margin_deg.append(r.static_margin_deg)
+        self.energy_margin_j.append(r.energy_margin_j)
+        self.time_to_rollover_s.append(r.time_to_rollover_s)
+        self.rops_energy_j.append(r.expected_rops_energy_j)
+        self.rops_energy_ratio.append(r.rops_energy_ratio)
+        self.speed_mps.append(e.speed if e.initialised else math.nan)
+        self.max_speed_mps.append(r.recommended_max_speed)
+
+    def __len__(self):
+        return len(self.t_ns)
+
+
+@dataclass
+class ReplayResult:
+    out_dir: Path
+    summary: dict
+    text: str
+    files: list
+    wall_s: float
+    messages: int
+    error: RecordingError | None = None
+
+    @property
+    def complete(self) -> bool:
+        return self.error is None
+
+
+def _finite_or_none(x):
+    return x if isinstance(x, (int, float)) and math.isfinite(x) else None
+
+
+class Replayer:
+    """One replay run; use :func:`replay`."""
+
+    def __init__(self, tractor, values=None, remap=None, storage='mcap', blackbox=False, dbc_path=None,
+                 progress=False, names=None):
+        self.tractor = tractor
+        self.values = dict(defaults() if values is None else values)
+        self.settings = build_settings(self.values)
+        self.tick_ns = int(round(tick_period_s(self.settings.inputs) * 1e9))
+        self.remap = dict(remap or {})
+        self.storage = storage
+        self.use_blackbox = blackbox
+        self.dbc_path = dbc_path
+        self.progress = progress
+        self.names = dict(names or {})
+
+    # ------------------------------------------------------------ setup
+    def _check_inputs(self, reader: BagReader, can_log: bool):
+        present = {t.name: t.msgtype for t in reader.topics.values()}
+        if topics.IMU not in present:
+            hint = ''
+            imus = [n for n, t in present.items() if t == topics.INPUT_TOPICS[topics.IMU]]
+            if imus:
+                hint = f'; an IMU topic is there: try --remap {imus[0]}={topics.IMU}'
+            raise MissingTopicError(
+                f'{reader.path}: no {topics.IMU} ({topics.INPUT_TOPICS[topics.IMU]}) in the recording; topics present: '
+                f'{reader.describe_topics()}{hint}', path=reader.path, topic=topics.IMU, present=present)
+        for name, kind in INPUT_KINDS.items():
+            if name in present and present[name] != topics.INPUT_TOPICS[name] and not (can_log and kind != 'imu'):
+                raise TopicTypeError(f'{reader.path}: topic {name} has type {present[name]}; the monitor reads '
+                                     f'{topics.INPUT_TOPICS[name]} there', path=reader.path, topic=name)
+
+    def _prepare_out(self, out_dir: Path):
+        out_dir.mkdir(parents=True, exist_ok=True)
+        remove_bag(out_dir / 'output_bag')
+        report = out_dir / 'report'
+        if report.is_dir():
+            for p in report.glob('*.png'):
+                p.unlink()
+        bb = out_dir / 'blackbox'
+        if bb.is_dir():
+            for p in bb.glob('blackbox_*'):
+                remove_bag(p)
+        for name in ('summary.json', 'summary.txt'):
+            if (out_dir / name).exists():
+                (out_dir / name).unlink()
+
+    # ------------------------------------------------------------ streams
+    def _bag_events(self, reader: BagReader, can_log: bool):
+        """(key, 0, seq, kind, BagMessage) in bag order; kind None = pass through."""
+        seq = 0
+        for m in reader.messages():
+            kind = INPUT_KINDS.get(m.topic)
+            if kind is not None and can_log and kind != 'imu':
+                kind = None
+            key = m.log_ns
+            if kind is not None:
+                s = bagmsg.header_stamp_ns(m.raw)
+                if s is not None:
+                    key = s
+            seq += 1
+            yield (key, 0, seq, kind, m)
+
+    def _can_events(self, frames, decoder):
+        seq = 0
+        for frame in frames:
+            stamp, arb, data, ext = frame[0], frame[1], frame[2], frame[3]
+            self.can_frames += 1
+            values = decoder.decode(stamp, arb, data, ext)
+            if not values:
+                continue
+            for topic, msgtype, st, flds in conversions.can_value_messages(values):
+                seq += 1
+                yield (st, 1, seq, 'can', (topic, msgtype, st, flds, stamp))
+
+    # ------------------------------------------------------------ main
+    def run(self, bag_path, out_dir, can_frames=None, can_name=None) -> ReplayResult:
+        import time as _time
+        wall0 = _time.perf_counter()
+        out_dir = Path(out_dir)
+        reader = BagReader(bag_path, self.remap)
+        can_log = can_frames is not None
+        self._check_inputs(reader, can_log)
+        self._prepare_out(out_dir)
+
+        self.monitor = Monitor(self.tractor, self.settings)
+        self.schedule = OutputSchedule(self.monitor, float(self.values.get('diagnostics.period_s', 1.0)))
+        self.series = Series()
+        self.counts: dict[str, TopicCounts] = {}        # bag topics
+        self.can_counts: dict[str, TopicCounts] = {}    # topics decoded from the CAN log
+        self.outputs: dict[str, int] = {}
+        self.out_of_order_examples = []
+        self.time_jumps = []
+        self.level_events = []
+        self.can_frames = 0
+        self.first_key = None
+        self.last_key = None
+        self.clock = None
+        self.next_tick = None
+        self.ticks = 0
+        self.messages = 0
+        self._prev_level = None
+        self.writer = BagWriter(out_dir / 'output_bag', self.storage)
+        self.blackbox = None
+        if self.use_blackbox:
+            self.blackbox = BlackBox(float(self.values.get('blackbox.pre_s', 10.0)),
+                                     float(self.values.get('blackbox.post_s', 5.0)), out_dir / 'blackbox',
+                                     storage=self.storage)
+        decoder = None
+        streams = [self._bag_events(reader, can_log)]
+        if can_log:
+            from rollover_monitor.can.decode import J1939Decoder
+            decoder = J1939Decoder(self.dbc_path) if self.dbc_path else J1939Decoder()
+            streams.append(self._can_events(can_frames, decoder))
+            for t in (topics.CAN_SLOPE, topics.CAN_WHEEL_SPEED, topics.CAN_GROUND_SPEED):
+                self.can_counts[t] = TopicCounts(topics.INPUT_TOPICS[t], source='can log')
+        for t in sorted(reader.topics.values(), key=lambda t: t.name):
+            kind = INPUT_KINDS.get(t.name)
+            if kind is not None and not (can_log and kind != 'imu'):
+                self.counts[t.name] = TopicCounts(t.msgtype)
+            else:
+                tc = TopicCounts(t.msgtype, role='passed through')
+                if t.name in topics.OUTPUT_TOPICS:
+                    tc.renamed_to = RECORDED_PREFIX + t.name
+                self.counts[t.name] = tc
+
+        bar = None
+        if self.progress:
+            from tqdm import tqdm
+            bar = tqdm(total=reader.message_count, unit='msg', file=sys.stderr, mininterval=0.5,
+                       desc='replay', leave=False, dynamic_ncols=True)
+        error = None
+        pending = 0
+        try:
+            merged = heapq.merge(*streams) if len(streams) > 1 else streams[0]
+            for key, _src, _seq, kind, item in merged:
+                self._advance(key)
+                if kind == 'can':
+                    self._can_input(*item)
+                elif kind is None:
+                    self._pass_through(item)
+                else:
+                    self._bag_input(kind, key, item, reader)
+                self.messages += 1
+                if bar is not None:
+                    pending += 1
+                    if pending >= _PROGRESS_EVERY:
+                        bar.update(pending)
+                        pending = 0
+        except DamagedRecordingError as exc:
+            error = exc
+        finally:
+            if bar is not None:
+                bar.update(pending)
+                bar.close()
+            reader.close()
+        self._final_tick()
+        self.writer.close()
+        bb_paths = self.blackbox.flush() if self.blackbox else []
+
+        from rollover_monitor.plots.recording import plot_report
+        pngs = plot_report(self.series, out_dir / 'report', thresholds=self.settings.thresholds,
+                           rops_rating=self.monitor.risk.rating, t0_ns=self.first_key,
+                           title=f'{self.names.get("bag", Path(bag_path).name)}: {self.tractor.name}',
+                           can=(self.series.can_t_ns, self.series.can_roll_deg),
+                           accel=(self.series.acc_t_ns, self.series.acc_roll_deg))
+        summary = build_summary(self, reader, bag_path, can_name, decoder, error, out_dir, bb_paths, pngs)
+        text = write_summary(summary, out_dir)
+        wall = _time.perf_counter() - wall0
+        files = [out_dir / 'output_bag', *pngs, out_dir / 'summary.json', out_dir / 'summary.txt', *bb_paths]
+        result = ReplayResult(out_dir, summary, text, files, wall, self.messages, error)
+        if error is not None:
+            error.result = result
+        return result
+
+    # ------------------------------------------------------------ clock
+    def _advance(self, key):
+        if self.first_key is None:
+            self.first_key = key
+            self.next_tick = -(-key // self.tick_ns) * self.tick_ns
+        if self.last_key is None or key > self.last_key:
+            self.last_key = key
+        if key <= self.next_tick:
+            return
+        limit = self.next_tick + int(MAX_TICK_GAP_S * 1e9)
+        period = self.tick_ns
+        while self.next_tick <= key and self.next_tick <= limit:
+            self._tick(self.next_tick)
+            self.next_tick += period
+        if self.next_tick <= key:
+            jump_to = (key // period) * period
+            self.time_jumps.append((self.next_tick - period, jump_to))
+            self.next_tick = jump_to
+            self._tick(self.next_tick)
+            self.next_tick += period
+
+    def _final_tick(self):
+        if self.next_tick is not None and self.last_key is not None:
+            while self.next_tick <= self.last_key:
+                self._tick(self.next_tick)
+                self.next_tick += self.tick_ns
+
+    def _tick(self, stamp):
+        self.ticks += 1
+        out = self.monitor.tick(stamp)
+        self._after(out, self.schedule.after_tick(out))
+
+    # ------------------------------------------------------------ outputs
+    def _after(self, out, msgs):
+        if msgs:
+            if msgs[0][0] == topics.LEVEL:
+                self.series.add(out)
+            w = self.writer.write
+            ser = bagmsg.serialize
+            bb = self.blackbox
+            outputs = self.outputs
+            for topic, msgtype, stamp, fields in msgs:
+                raw = ser(msgtype, fields)
+                w(topic, msgtype, stamp, raw)
+                outputs[topic] = outputs.get(topic, 0) + 1
+                if bb is not None:
+                    bb.add(topic, msgtype, stamp, raw)
+        level = out.level
+        if self._prev_level is not None and level != self._prev_level:
+            r = out.risk
+            ttr = r.time_to_rollover_s
+            self.level_events.append({'stamp_ns': out.stamp_ns, 'from': self._prev_level.name, 'to': level.name,
+                                      'source': out.source, 'reasons': list(r.reasons),
+                                      'static_margin_deg': _finite_or_none(r.static_margin_deg),
+                                      'time_to_rollover_s': ttr})
+            if self.blackbox is not None and should_trigger(self._prev_level, level):
+                reason = level.name + (f' {r.reasons[0]}' if r.reasons else '')
+                self.blackbox.trigger(out.stamp_ns, reason)
+        self._prev_level = level
+
+    # ------------------------------------------------------------ inputs
+    def _order(self, tc: TopicCounts, topic, stamp):
+        if tc.last_stamp is not None and stamp <= tc.last_stamp:
+            tc.out_of_order += 1
+            if len(self.out_of_order_examples) < MAX_EXAMPLES:
+                self.out_of_order_examples.append({'topic': topic, 'index': tc.messages, 'stamp_ns': stamp,
+                                                   'previous_stamp_ns': tc.last_stamp,
+                                                   'step_s': (stamp - tc.last_stamp) * 1e-9})
+        else:
+            tc.last_stamp = stamp
+
+    def _feed(self, kind, msg, tc: TopicCounts):
+        mon = self.monitor
+        if kind == 'imu':
+            sample = conversions.imu_sample(msg)
+            out = mon.update_imu(sample)
+            ok = out.accepted or out.reason == 'time_reset'
+            self._after(out, self.schedule.after_update(out))
+            if ok:
+                tc.processed += 1
+            else:
+                tc.reject(out.reason)
+            a = sample.accel
+            try:
+                self.series.acc_t_ns.append(sample.stamp_ns)
+                self.series.acc_roll_deg.append(math.degrees(math.atan2(float(a[1]), float(a[2]))))
+            except (TypeError, ValueError, IndexError):
+                pass
+            return
+        meas = conversions.input_measurements(kind, msg)
+        used, reasons = False, []
+        for m in meas:
+            out = mon.update_measurement(m)
+            self._after(out, self.schedule.after_update(out))
+            if out.accepted:
+                used = True
+            else:
+                reasons.append(out.reason)
+        if used:
+            tc.processed += 1
+        else:
+            tc.reject('+'.join(sorted(set(reasons))) or 'rejected')
+        if kind == 'slope' and math.isfinite(meas[0].value):
+            self.series.can_t_ns.append(meas[0].stamp_ns)
+            self.series.can_roll_deg.append(math.degrees(meas[0].value))
+
+    def _bag_input(self, kind, key, m, reader):
+        tc = self.counts[m.topic]
+        self.writer.write(m.topic, m.msgtype, m.log_ns, m.raw, m.info)
+        if self.blackbox is not None:
+            self.blackbox.add(m.topic, m.msgtype, m.log_ns, m.raw)
+        self._order(tc, m.topic, key)
+        tc.messages += 1
+        try:
+            msg = reader.deserialize(m.raw, m.msgtype)
+        except Exception:  # noqa: BLE001 - corrupt CDR
+            tc.reject('undecodable')
+            return
+        self._feed(kind, msg, tc)
+
+    def _can_input(self, topic, msgtype, stamp, fields, frame_stamp):
+        tc = self.can_counts[topic]
+        raw = bagmsg.serialize(msgtype, fields)
+        self.writer.write(topic, msgtype, frame_stamp, raw)
+        if self.blackbox is not None:
+            self.blackbox.add(topic, msgtype, frame_stamp, raw)
+        self._order(tc, topic, stamp)
+        tc.messages += 1
+        self._feed(INPUT_KINDS[topic], bagmsg.build(msgtype, fields), tc)
+
+    def _pass_through(self, m):
+        tc = self.counts[m.topic]
+        name = tc.renamed_to or m.topic
+        self.writer.write(name, m.msgtype, m.log_ns, m.raw, m.info)
+        if self.blackbox is not None:
+            self.blackbox.add(name, m.msgtype, m.log_ns, m.raw, m.info.msgdef)
+        tc.messages += 1
+        tc.passed_through += 1
+
+
+def replay(bag_path, out_dir, *, tractor, values=None, remap=None, can_frames=None, can_name=None, storage='mcap',
+           blackbox=False, dbc_path=None, progress=False, names=None, raise_on_damage=True) -> ReplayResult:
+    """Replay `bag_path` (+ optional CAN frames ``(stamp_ns, id, data, is_extended)``) into `out_dir`.
+
+    `values`: flat parameter values (``settings.load_params_file`` / ``defaults()``); `remap`:
+    {recorded topic: monitor topic}; `names`: labels for the summary (``{'bag': ..., 'params': ...,
+    'tractor': ...}``), so that the summary does not depend on absolute paths.
+    """
+    r = Replayer(tractor, values, remap, storage, blackbox, dbc_path, progress, names)
+    result = r.run(bag_path, out_dir, can_frames, can_name)
+    if result.error is not None and raise_on_damage:
+        raise result.error
+    return result

@@ -1,0 +1,235 @@
+"""Replay: a bag the test writes itself (mcap and sqlite3) through the monitor; levels, counts,
+output bag, report PNGs, determinism, remapping, CAN-log merge, the serialisers."""
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+
+from rollover_monitor import topics
+from rollover_monitor.recordings import bagmsg, synthetic
+from rollover_monitor.recordings.bag import BagReader, BagWriter, parse_remap
+from rollover_monitor.recordings.errors import MissingTopicError, RemapError
+from rollover_monitor.recordings.replay import replay
+
+TIP_SEQUENCE = [('SENSOR_FAULT', 'OK'), ('OK', 'CAUTION'), ('CAUTION', 'WARNING'), ('WARNING', 'DANGER')]
+PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
+
+
+def read_all(bag):
+    with AnyReader([Path(bag)], default_typestore=bagmsg.typestore()) as r:
+        return [(c.topic, c.msgtype, t, bytes(raw)) for c, t, raw in r.messages()]
+
+
+@pytest.fixture(scope='module')
+def tip_bags(tmp_path_factory):
+    base = tmp_path_factory.mktemp('tip')
+    msgs = synthetic.tip_messages()
+    return {s: synthetic.write_bag(base / f'tip_{s}', msgs, storage=s) for s in ('mcap', 'sqlite3')}, len(msgs)
+
+
+@pytest.fixture(scope='module')
+def tip_replay(tip_bags, tmp_path_factory, request):
+    tractor = request.getfixturevalue('module_tractor')
+    bags, _ = tip_bags
+    out = {}
+    for storage, bag in bags.items():
+        d = tmp_path_factory.mktemp(f'out_{storage}')
+        out[storage] = (replay(bag, d, tractor=tractor, storage=storage), d)
+    return out
+
+
+@pytest.fixture(scope='module')
+def module_tractor():
+    from rollover_monitor.paths import default_tractor_file
+    from rollover_monitor.tractor import load_tractor
+    return load_tractor(default_tractor_file())
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_tip_levels_and_counts(tip_replay, tip_bags, storage):
+    result, out = tip_replay[storage]
+    sm = result.summary
+    assert sm['complete'] and not sm['truncated']
+    assert sm['recording']['storage'] == storage
+    assert [(c['from'], c['to']) for c in sm['levels']['changes']] == TIP_SEQUENCE
+    times = [c['t_s'] for c in sm['levels']['changes']]
+    assert times == sorted(times) and 3.0 < times[1] < times[2] < times[3] < 10.0
+    assert sm['levels']['max'] == 'DANGER' and sm['levels']['first_danger_s'] == pytest.approx(times[3])
+    assert sm['extremes']['min_static_margin_deg']['value'] < 4.0
+    c = sm['counts']
+    assert c['/imu/data']['messages'] == 1000 and c['/imu/data']['processed'] == 1000
+    assert c['/can/slope']['messages'] == 100 and c['/can/wheel_speed']['messages'] == 200
+    for topic in c.values():
+        assert topic['messages'] == topic['processed'] + topic['rejected']
+    assert sm['inputs_accounted'] and sm['out_of_order']['count'] == 0
+    assert result.summary['recording']['messages_replayed'] == tip_bags[1]
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_output_bag_has_inputs_and_every_output_topic(tip_replay, tip_bags, storage):
+    result, out = tip_replay[storage]
+    bag = out / 'output_bag'
+    assert list(bag.glob('*.mcap' if storage == 'mcap' else '*.db3'))
+    msgs = read_all(bag)
+    by_topic = {}
+    for topic, msgtype, _t, _raw in msgs:
+        by_topic.setdefault(topic, []).append(msgtype)
+    for topic, msgtype in topics.OUTPUT_TOPICS.items():
+        assert topic in by_topic, topic
+        assert set(by_topic[topic]) == {msgtype}
+    # inputs copied byte for byte
+    src = [m for m in read_all(tip_bags[0][storage])]
+    copied = [m for m in msgs if m[0] in topics.INPUT_TOPICS]
+    assert sorted(src) == sorted(copied)
+    # one typed output set per IMU sample (plus level changes on CAN updates / ticks)
+    n_level = len(by_topic[topics.LEVEL])
+    assert 1000 <= n_level <= 1000 + len(result.summary['levels']['changes'])
+    assert result.summary['outputs'][topics.LEVEL] == n_level
+    # diagnostics: every 1 s of recording time plus one per level change
+    n_diag = len(by_topic[topics.DIAGNOSTICS])
+    assert 10 <= n_diag <= 11 + len(result.summary['levels']['changes'])
+    # the level topic carries the levels of the summary
+    levels = [bagmsg.deserialize(raw, mt).data for tp, mt, _t, raw in msgs if tp == topics.LEVEL]
+    assert levels[0] == 4 and levels[-1] == 3 and max(levels[1:]) == 3      # SENSOR_FAULT until speed arrives
+
+
+def test_report_pngs_are_real_images(tip_replay):
+    import matplotlib.image as mpimg
+    result, out = tip_replay['mcap']
+    pngs = sorted((out / 'report').glob('*.png'))
+    names = {p.name for p in pngs}
+    assert {'overview.png', 'roll_slope.png', 'margins.png', 'time_to_rollover.png', 'rops_energy.png',
+            'levels.png'} <= names
+    for p in pngs:
+        assert p.read_bytes()[:8] == PNG_SIGNATURE
+        img = mpimg.imread(p)
+        h, w = img.shape[:2]
+        assert w >= 800 and h >= 300, (p.name, img.shape)
+        rgb = img[..., :3]
+        assert float(rgb.var()) > 1e-3, p.name           # not blank
+        assert float((rgb < 0.5).mean()) > 0.005, p.name   # there are lines and text on it
+    assert result.summary['report'][0] == 'report/overview.png'
+    assert (out / 'summary.txt').read_text().startswith('replay of ')
+
+
+def test_two_replays_are_identical(tip_bags, module_tractor, tmp_path):
+    bag = tip_bags[0]['mcap']
+    a = replay(bag, tmp_path / 'a', tractor=module_tractor, names={'bag': 'tip'})
+    b = replay(bag, tmp_path / 'b', tractor=module_tractor, names={'bag': 'tip'})
+    assert (tmp_path / 'a' / 'summary.json').read_bytes() == (tmp_path / 'b' / 'summary.json').read_bytes()
+    assert read_all(tmp_path / 'a' / 'output_bag') == read_all(tmp_path / 'b' / 'output_bag')
+    assert a.summary == b.summary
+    json.loads((tmp_path / 'a' / 'summary.json').read_text())     # valid JSON (no NaN)
+    # a replay into an existing output directory replaces the earlier outputs
+    c = replay(bag, tmp_path / 'a', tractor=module_tractor, names={'bag': 'tip'})
+    assert c.summary == a.summary
+
+
+def test_remap_and_missing_imu_lists_topics(tmp_path, module_tractor):
+    msgs = [(('/xsens/imu' if t == topics.IMU else t), mt, s, f) for t, mt, s, f in synthetic.tip_messages(3.0)]
+    bag = synthetic.write_bag(tmp_path / 'xsens', msgs)
+    with pytest.raises(MissingTopicError) as exc:
+        replay(bag, tmp_path / 'o1', tractor=module_tractor)
+    text = str(exc.value)
+    assert '/xsens/imu (sensor_msgs/msg/Imu, 300 msgs)' in text and '/can/slope' in text
+    assert '--remap /xsens/imu=/imu/data' in text
+    assert exc.value.present['/xsens/imu'] == 'sensor_msgs/msg/Imu'
+    res = replay(bag, tmp_path / 'o2', tractor=module_tractor, remap=parse_remap(['/xsens/imu=/imu/data']))
+    assert res.summary['counts']['/imu/data']['messages'] == 300
+    assert res.summary['recording']['topics']['/imu/data']['recorded_as'] == '/xsens/imu'
+    with pytest.raises(RemapError):
+        parse_remap(['imu=/imu/data'])
+
+
+def test_can_log_frames_are_merged_by_stamp(tmp_path, module_tractor):
+    """Raw CAN frames (what --can reads from a candump log) feed the CAN inputs; the bag's own /can/*
+    topics are then only passed through."""
+    from rollover_monitor.can.decode import encode_ssi2, encode_wbsd
+    msgs = synthetic.tip_messages(10.0)
+    bag = synthetic.write_bag(tmp_path / 'bag', msgs)
+    frames = []
+    for i in range(100):
+        s = synthetic.T0_NS + i * 100_000_000 + 3_000_000
+        roll, _ = synthetic.roll_profile((s - synthetic.T0_NS) * 1e-9)
+        frames.append((s, *encode_ssi2(roll, 0.0), True))
+    for i in range(200):
+        s = synthetic.T0_NS + i * 50_000_000 + 7_000_000
+        frames.append((s, *encode_wbsd(1.0), True))
+    frames.append((synthetic.T0_NS + 5_000_000_000, 0x123, b'\x00' * 8, False))   # 11-bit: ignored
+    frames.sort()
+    res = replay(bag, tmp_path / 'out', tractor=module_tractor, can_frames=iter(frames), can_name='test.log')
+    sm = res.summary
+    can = sm['can']
+    assert can['frames'] == 301 and can['decoder']['non_extended'] == 1
+    assert can['topics']['/can/slope']['messages'] == 100 == can['topics']['/can/slope']['processed']
+    assert can['topics']['/can/wheel_speed']['messages'] == 200
+    assert sm['counts']['/can/slope']['role'] == 'passed through'
+    assert sm['counts']['/can/slope']['passed_through'] == 100
+    assert [(c['from'], c['to']) for c in sm['levels']['changes']] == TIP_SEQUENCE
+    out = read_all(tmp_path / 'out' / 'output_bag')
+    assert sum(1 for m in out if m[0] == topics.CAN_SLOPE) == 200     # recorded + decoded from the log
+
+
+def test_fast_serialisers_match_rosbags():
+    strings = ['', 'a', 'ab', 'abc', 'abcd', 'grüße', 'x' * 37]
+    cases = [('std_msgs/msg/Float64', {'data': v}) for v in (0.0, -1.5, math.inf, 1e300)]
+    cases += [('std_msgs/msg/UInt8', {'data': v}) for v in (0, 4, 255)]
+    cases += [('std_msgs/msg/Bool', {'data': v}) for v in (True, False)]
+    cases += [('geometry_msgs/msg/Vector3Stamped', {'header': {'stamp': {'sec': 12, 'nanosec': 999}, 'frame_id': f},
+                                                    'vector': {'x': 1.0, 'y': -2.0, 'z': 3.5}}) for f in strings]
+    for a in strings:
+        for b in strings[:4]:
+            st = {'level': 2, 'name': a, 'message': b, 'hardware_id': a + b,
+                  'values': [{'key': k, 'value': a} for k in strings[:5]]}
+            cases.append(('diagnostic_msgs/msg/DiagnosticStatus', st))
+            cases.append(('diagnostic_msgs/msg/DiagnosticArray',
+                          {'header': {'stamp': {'sec': 1, 'nanosec': 2}, 'frame_id': b}, 'status': [st, {'level': 1}]}))
+    for msgtype, fields in cases:
+        assert bagmsg.serialize(msgtype, fields) == bagmsg.serialize(msgtype, fields, fast=False), (msgtype, fields)
+    nan = bagmsg.serialize('std_msgs/msg/Float64', {'data': math.nan})
+    assert math.isnan(bagmsg.deserialize(nan, 'std_msgs/msg/Float64').data)
+
+
+def test_fast_mcap_writer_writes_the_same_bytes(tmp_path):
+    msgs = synthetic.tip_messages(2.0)
+    for fast in (True, False):
+        w = BagWriter(tmp_path / str(fast) / 'bag', 'mcap', fast=fast)
+        for topic, msgtype, t, fields in msgs * 40:          # > 1 MiB: several chunks
+            w.write(topic, msgtype, t, bagmsg.serialize(msgtype, fields))
+        w.close()
+    a = (tmp_path / 'True' / 'bag' / 'bag.mcap').read_bytes()
+    b = (tmp_path / 'False' / 'bag' / 'bag.mcap').read_bytes()
+    assert len(a) > 3 * 2**20 and a == b
+    assert (tmp_path / 'True' / 'bag' / 'metadata.yaml').read_text() == \
+        (tmp_path / 'False' / 'bag' / 'metadata.yaml').read_text()
+    with BagReader(tmp_path / 'True' / 'bag') as r:
+        assert r.message_count == len(msgs) * 40
+
+
+def test_builder_fills_defaults_and_nests():
+    imu = bagmsg.build('sensor_msgs/msg/Imu', {'header': {'stamp': {'sec': 3}}, 'linear_acceleration': {'z': 9.8}})
+    assert imu.header.stamp.sec == 3 and imu.header.frame_id == '' and imu.linear_acceleration.z == 9.8
+    assert isinstance(imu.orientation_covariance, np.ndarray) and imu.orientation_covariance.shape == (9,)
+    raw = bagmsg.serialize('sensor_msgs/msg/Imu', {'header': {'stamp': {'sec': 3, 'nanosec': 7}}})
+    assert bagmsg.header_stamp_ns(raw) == 3_000_000_007
+    moved = bagmsg.with_header_stamp(raw, 10_000_000_001)
+    assert bagmsg.deserialize(moved, 'sensor_msgs/msg/Imu').header.stamp.sec == 10
+    assert bagmsg.has_header('sensor_msgs/msg/Imu') and not bagmsg.has_header('std_msgs/msg/Float64')
+
+
+def test_cli_replay_with_params_tractor_and_sqlite3_output(tip_bags, tmp_path, capsys):
+    from rollover_monitor import cli
+    root = Path(__file__).resolve().parent.parent
+    out = tmp_path / 'o'
+    rc = cli.main(['replay', str(tip_bags[0]['mcap']), '--params', str(root / 'config' / 'monitor.yaml'),
+                   '--tractor', str(root / 'config' / 'thesis_tractor.yaml'), '--out', str(out),
+                   '--storage', 'sqlite3', '--blackbox'])
+    stdout = capsys.readouterr().out
+    assert rc == 0 and 'max level: DANGER' in stdout and 'black box' in stdout
+    sm = json.loads((out / 'summary.json').read_text())
+    assert sm['settings']['params'].endswith('config/monitor.yaml')
+    assert sm['settings']['tractor_file'].endswith('thesis_tractor.yaml')
+    assert list((out / 'output_bag').glob('*.db3')) and sm['blackbox']

@@ -1,0 +1,247 @@
+"""Replay of bad recordings: nothing is lost (input = processed + rejected), unknown topics pass
+through, out-of-order stamps are reported, a truncated bag is replayed up to the damage and ends
+with a one-line error (exit 2), a missing IMU topic names the topics present."""
+import json
+import math
+import shutil
+from pathlib import Path
+
+import pytest
+from rosbags.highlevel import AnyReader
+
+from rollover_monitor import cli, topics
+from rollover_monitor.recordings import bagmsg, synthetic
+from rollover_monitor.recordings.errors import (BagOpenError, DamagedRecordingError, RecordingError,
+                                                TopicTypeError)
+from rollover_monitor.recordings.replay import replay
+
+G = synthetic.G
+T0 = synthetic.T0_NS
+HITCH_DEF = 'float64 height\nbool raised\n'
+
+
+@pytest.fixture(scope='module')
+def tractor():
+    from rollover_monitor.paths import default_tractor_file
+    from rollover_monitor.tractor import load_tractor
+    return load_tractor(default_tractor_file())
+
+
+def _imu(s, accel=(0.0, 0.0, G)):
+    return (topics.IMU, topics.INPUT_TOPICS[topics.IMU], s, synthetic.imu_fields(s, (0, 0, 0), accel))
+
+
+def bad_messages():
+    """8 s of a tractor standing on 5 deg, with injected faults. Returns (messages, expectations)."""
+    msgs = synthetic.tip_messages(8.0, profile=lambda t: (math.radians(5.0), 0.0))
+    imu = [m for m in msgs if m[0] == topics.IMU]
+    other = [m for m in msgs if m[0] != topics.IMU]
+    # a 1.5 s IMU gap from 5.0 s to 6.5 s
+    imu = [m for m in imu if not (T0 + 5_000_000_000 <= m[2] < T0 + 6_500_000_000)]
+    out = list(imu)
+    out.append(_imu(T0 + 1_000_000_000 + 2_500_000, (math.nan, 0.0, G)))            # NaN IMU
+    out.append(_imu(T0 + 2_000_000_000 + 2_500_000, (0.0, 0.0, 1e6)))               # saturated
+    s = T0 + 3_000_000_000 + 2_500_000
+    back = _imu(s - 1_000_000_000)
+    out.append((back[0], back[1], s, back[3]))                                         # stamp 1 s backwards
+    out.append((topics.IMU, topics.INPUT_TOPICS[topics.IMU], T0 + 4_002_500_000, b'\x00\x01\x00\x00garbage'))
+    s = T0 + 2_500_000_000 + 1_000_000
+    nan_slope = synthetic.slope_fields(s, math.nan, math.nan)
+    other.append((topics.CAN_SLOPE, topics.INPUT_TOPICS[topics.CAN_SLOPE], s, nan_slope))
+    for i in range(5):                                                               # unknown topic, known type
+        s = T0 + i * 1_000_000_000 + 500_000_000
+        other.append(('/operator/note', 'std_msgs/msg/String', s, {'data': f'note {i}'}))
+    for i in range(10):                                                              # a type Jazzy does not know
+        s = T0 + i * 700_000_000 + 100_000
+        other.append(('/hitch', 'tractor_msgs/msg/Hitch', s, {'height': 0.1 * i, 'raised': bool(i % 2)}))
+    for i in range(3):                                                               # recorded monitor output
+        s = T0 + i * 1_000_000_000
+        other.append((topics.LEVEL, 'std_msgs/msg/UInt8', s, {'data': 0}))
+    out += other
+    out.sort(key=lambda m: m[2])
+    return out
+
+
+@pytest.fixture(scope='module')
+def bad_bag(tmp_path_factory):
+    base = tmp_path_factory.mktemp('bad')
+    msgs = bad_messages()
+    return synthetic.write_bag(base / 'bad', msgs, extra_types={'tractor_msgs/msg/Hitch': HITCH_DEF}), msgs
+
+
+@pytest.fixture(scope='module')
+def bad_replay(bad_bag, tractor, tmp_path_factory):
+    out = tmp_path_factory.mktemp('bad_out')
+    return replay(bad_bag[0], out, tractor=tractor), out
+
+
+def test_nothing_is_lost(bad_replay, bad_bag):
+    res, _ = bad_replay
+    sm = res.summary
+    c = sm['counts']
+    n_imu = sum(1 for m in bad_bag[1] if m[0] == topics.IMU)
+    imu = c['/imu/data']
+    assert imu['messages'] == n_imu == imu['processed'] + imu['rejected']
+    assert imu['rejected_reasons'].get('invalid', 0) >= 2          # NaN and saturated
+    assert imu['rejected_reasons'].get('undecodable') == 1
+    slope = c['/can/slope']
+    assert slope['messages'] == 81 == slope['processed'] + slope['rejected']
+    assert slope['rejected_reasons']['invalid'] == 1      # (and what the filter refused after its clock reset)
+    for topic in c.values():
+        if topic['role'] == 'input':
+            assert topic['messages'] == topic['processed'] + topic['rejected']
+    assert sm['inputs_accounted'] is True
+    assert sum(c[t]['messages'] for t in c) == sm['recording']['messages_replayed'] == len(bad_bag[1])
+
+
+def test_out_of_order_and_resets_reported(bad_replay):
+    sm = bad_replay[0].summary
+    ooo = sm['out_of_order']
+    assert ooo['count'] == 1 and sm['counts']['/imu/data']['out_of_order'] == 1
+    ex = ooo['examples'][0]
+    assert ex['topic'] == '/imu/data' and ex['step_s'] == pytest.approx(-1.0, abs=0.02)
+    fr = sm['filter_resets']
+    assert fr['time_backwards'] >= 1 and fr['time_gap'] >= 1 and fr['total'] >= 2
+    assert 'out-of-order stamps: 1' in bad_replay[0].text
+
+
+def test_imu_gap_is_a_sensor_fault_on_the_tick_grid(bad_replay):
+    changes = bad_replay[0].summary['levels']['changes']
+    into_fault = [c for c in changes if c['to'] == 'SENSOR_FAULT']
+    assert into_fault, changes
+    gap = [c for c in into_fault if 5.0 < c['t_s'] < 5.3]
+    assert gap and gap[0]['source'] == 'tick'
+    # last IMU sample before the gap at 4.99 s; timeout 0.1 s; ticks every 20 ms
+    assert gap[0]['t_s'] == pytest.approx(5.10, abs=0.021)
+    assert any('imu silent' in r for r in gap[0]['reasons'])
+    back = [c for c in changes if c['from'] == 'SENSOR_FAULT' and c['t_s'] > 6.4]
+    assert back, changes
+
+
+def test_unknown_topics_pass_through(bad_replay, bad_bag):
+    res, out = bad_replay
+    c = res.summary['counts']
+    assert c['/operator/note'] == {'type': 'std_msgs/msg/String', 'source': 'bag', 'role': 'passed through',
+                                   'messages': 5, 'passed_through': 5}
+    assert c['/hitch']['passed_through'] == 10
+    assert c[topics.LEVEL]['written_as'] == '/recorded/rollover/level'
+    with AnyReader([out / 'output_bag'], default_typestore=bagmsg.typestore()) as r:
+        conns = {x.topic: x for x in r.connections}
+        assert conns['/hitch'].msgtype == 'tractor_msgs/msg/Hitch' and 'float64 height' in conns['/hitch'].msgdef.data
+        got = {t: [] for t in ('/operator/note', '/hitch', '/recorded/rollover/level')}
+        for conn, t, raw in r.messages(connections=[conns[k] for k in got]):
+            got[conn.topic].append((t, bytes(raw)))
+        hitch = [r.deserialize(raw, 'tractor_msgs/msg/Hitch') for _t, raw in got['/hitch']]
+    src = {t: [(m[2], bagmsg.serialize(m[1], m[3])) for m in bad_bag[1] if m[0] == t] for t in ('/operator/note',)}
+    assert got['/operator/note'] == src['/operator/note']
+    assert [round(h.height, 3) for h in hitch] == [round(0.1 * i, 3) for i in range(10)]
+    assert len(got['/recorded/rollover/level']) == 3
+
+
+def test_truncated_mcap_replays_up_to_the_damage(bad_bag, tmp_path, capsys):
+    bag = tmp_path / 'cut'
+    shutil.copytree(bad_bag[0], bag)
+    f = next(bag.glob('*.mcap'))
+    data = f.read_bytes()
+    f.write_bytes(data[:len(data) // 2])
+    out = tmp_path / 'out'
+    rc = cli.main(['replay', str(bag), '--out', str(out), '--quiet'])
+    err = capsys.readouterr().err
+    assert rc == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and 'damaged mcap' in lines[0] and 'truncated' in lines[0], err
+    sm = json.loads((out / 'summary.json').read_text())
+    assert sm['complete'] is False and sm['truncated'] is True and 'damaged mcap' in sm['error']
+    n = sm['recording']['messages_replayed']
+    assert 0 < n < len(bad_bag[1])
+    assert sm['recording']['read_by'].startswith('salvage')
+    for topic in sm['counts'].values():
+        if topic['role'] == 'input':
+            assert topic['messages'] == topic['processed'] + topic['rejected']
+    # the partial outputs are usable
+    with AnyReader([out / 'output_bag'], default_typestore=bagmsg.typestore()) as r:
+        counts = {c.topic: c.msgcount for c in r.connections}
+    assert counts['/imu/data'] == sm['counts']['/imu/data']['messages'] > 0
+    assert counts[topics.LEVEL] > 0
+    assert (out / 'report' / 'overview.png').is_file() and (out / 'summary.txt').read_text()
+
+
+def test_truncated_mcap_raises_with_result(bad_bag, tmp_path, tractor):
+    bag = tmp_path / 'cut.mcap'
+    data = next(Path(bad_bag[0]).glob('*.mcap')).read_bytes()
+    bag.write_bytes(data[:int(len(data) * 0.7)])
+    with pytest.raises(DamagedRecordingError) as exc:
+        replay(bag, tmp_path / 'out', tractor=tractor)
+    assert isinstance(exc.value, RecordingError)
+    assert exc.value.result.summary['truncated'] is True
+    assert exc.value.offset is not None
+
+
+def test_mcap_without_footer_but_complete_data_is_replayed(bad_bag, tmp_path, tractor):
+    bag = tmp_path / 'nofooter.mcap'
+    data = next(Path(bad_bag[0]).glob('*.mcap')).read_bytes()
+    bag.write_bytes(data[:-37])          # the footer record and the closing magic
+    res = replay(bag, tmp_path / 'out', tractor=tractor)
+    assert res.summary['complete'] and res.summary['recording']['messages_replayed'] == len(bad_bag[1])
+
+
+def test_truncated_sqlite3_is_a_clear_error(tmp_path, capsys):
+    bag = synthetic.write_bag(tmp_path / 'db', synthetic.tip_messages(3.0), storage='sqlite3')
+    f = next(Path(bag).glob('*.db3'))
+    data = f.read_bytes()
+    f.write_bytes(data[:len(data) // 2])
+    rc = cli.main(['replay', str(bag), '--out', str(tmp_path / 'out'), '--quiet'])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and 'cannot open the sqlite3 bag' in err[0] and 'malformed' in err[0]
+
+
+def test_missing_imu_topic_lists_the_topics(tmp_path, capsys):
+    msgs = [m for m in synthetic.tip_messages(2.0) if m[0] != topics.IMU]
+    bag = synthetic.write_bag(tmp_path / 'noimu', msgs)
+    rc = cli.main(['replay', str(bag), '--out', str(tmp_path / 'out'), '--quiet'])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1
+    assert 'no /imu/data' in err[0] and '/can/slope (geometry_msgs/msg/Vector3Stamped, 20 msgs)' in err[0]
+    assert '/can/wheel_speed' in err[0]
+
+
+def test_wrong_type_and_missing_bag(tmp_path, tractor):
+    msgs = [(topics.IMU, 'std_msgs/msg/String', T0, {'data': 'x'})]
+    bag = synthetic.write_bag(tmp_path / 'wrong', msgs)
+    with pytest.raises(TopicTypeError, match='std_msgs/msg/String'):
+        replay(bag, tmp_path / 'out', tractor=tractor)
+    with pytest.raises(BagOpenError, match='no such bag'):
+        replay(tmp_path / 'nothing', tmp_path / 'out', tractor=tractor)
+    (tmp_path / 'empty').mkdir()
+    with pytest.raises(BagOpenError, match='not a rosbag2 bag'):
+        replay(tmp_path / 'empty', tmp_path / 'out', tractor=tractor)
+
+
+def test_cli_errors_are_one_line(tmp_path, capsys):
+    bag = synthetic.write_bag(tmp_path / 'ok', synthetic.tip_messages(1.0))
+    for argv, needle in ((['replay', str(bag), '--out', str(tmp_path / 'o'), '--remap', 'imu'], 'remap rule'),
+                         (['replay', str(bag), '--out', str(tmp_path / 'o'), '--can', str(tmp_path / 'no.log')],
+                          'CAN log not found')):
+        rc = cli.main(argv + ['--quiet'])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and len(err) == 1 and needle in err[0], err
+
+
+def test_salvage_of_a_cut_compressed_mcap_gives_the_intact_chunks(tmp_path):
+    from rollover_monitor.recordings.bag import BagReader, BagWriter
+    msgs = synthetic.tip_messages(60.0, imu_rate=200.0)
+    w = BagWriter(tmp_path / 'z', 'mcap', compress=True)
+    for topic, msgtype, t, fields in msgs:
+        w.write(topic, msgtype, t, bagmsg.serialize(msgtype, fields))
+    w.close()
+    full = [(m.topic, m.log_ns, m.raw) for m in BagReader(tmp_path / 'z').messages()]
+    f = next((tmp_path / 'z').glob('*.mcap'))
+    data = f.read_bytes()
+    f.write_bytes(data[:len(data) * 6 // 10])
+    reader = BagReader(tmp_path / 'z')
+    assert reader.damaged and reader.topics['/imu/data'].count > 0
+    got = []
+    with pytest.raises(DamagedRecordingError, match='runs past the end of the file'):
+        for m in reader.messages():
+            got.append((m.topic, m.log_ns, m.raw))
+    assert 0 < len(got) < len(full) and got == full[:len(got)]
