@@ -13,7 +13,7 @@ from rclpy.node import Node
 from rollover_monitor import conversions, topics
 from rollover_monitor.monitor import DIAG_OK, DIAG_WARN, Diagnostic, Monitor
 from rollover_monitor.paths import default_tractor_file
-from rollover_monitor.recordings.schedule import TICK_PERIOD_S, OutputSchedule
+from rollover_monitor.recordings.schedule import OutputSchedule, tick_period_s
 from rollover_monitor.ros.blackbox_hook import BlackBoxHook
 from rollover_monitor.ros.can_input import CanInput
 from rollover_monitor.ros.messages import message_class, qos_for_topic
@@ -66,8 +66,7 @@ class RolloverMonitorNode(Node):
 
         # The tick (ROS clock: follows /clock with use_sim_time) re-evaluates staleness, so a
         # silent input turns into SENSOR_FAULT within its timeout; it also paces /diagnostics.
-        timeouts = [settings.inputs.imu_timeout_s, settings.inputs.speed_timeout_s, settings.inputs.slope_timeout_s]
-        self.tick_period_s = min(TICK_PERIOD_S, max(min(timeouts) / 2.0, 0.001))
+        self.tick_period_s = tick_period_s(settings.inputs)
         self._tick_timer = self.create_timer(self.tick_period_s, self._on_tick)
         self.get_logger().info(
             f'rollover monitor up: tractor "{tractor.name}", '
