@@ -15,7 +15,7 @@ from pathlib import Path
 import yaml
 
 from rollover_monitor.errors import RolloverMonitorError
-from rollover_monitor.estimation.filter import FilterConfig
+from rollover_monitor.estimation.config import FilterConfig
 from rollover_monitor.risk.assess import SpeedAdvice
 from rollover_monitor.risk.levels import Thresholds
 

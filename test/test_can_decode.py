@@ -11,9 +11,9 @@ from pathlib import Path
 import pytest
 
 from rollover_monitor.can.decode import (
-    COUNTER_NAMES, PGN_FRAME_ID_MASK, CanValue, J1939Decoder, J1939Encoder, default_dbc_path,
-    load_database,
+    COUNTER_NAMES, PGN_FRAME_ID_MASK, CanValue, J1939Decoder, default_dbc_path, load_database,
 )
+from rollover_monitor.can.encode import J1939Encoder
 from rollover_monitor.can.errors import CanDecodeError, CanEncodeError
 
 REPO = Path(__file__).resolve().parents[1]
@@ -359,7 +359,7 @@ def test_encoder_round_trip_and_range_checks():
 
 
 def test_module_level_encoders():
-    from rollover_monitor.can import decode as d
+    from rollover_monitor.can import encode as d
     fid, data = d.encode_ssi2(0.1, -0.2, sa=0x42)
     assert fid & 0xFF == 0x42 and (fid & PGN_FRAME_ID_MASK) >> 8 == PGN_SSI2 and len(data) == 8
     assert (d.encode_ccvs1(1.0)[0] >> 8) & 0x3FFFF == PGN_CCVS1

@@ -11,7 +11,7 @@ import can
 import pytest
 
 from rollover_monitor import topics
-from rollover_monitor.can.decode import encode_ssi2, encode_wbsd
+from rollover_monitor.can.encode import encode_ssi2, encode_wbsd
 from rollover_monitor.monitor import DIAG_ERROR, DIAG_OK, DIAG_STALE, DIAG_WARN
 from rollover_monitor.risk.levels import Level
 from rollover_monitor.ros.testing import Harness, diag_level, diag_values, imu_message, init_context, unique

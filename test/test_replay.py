@@ -147,7 +147,7 @@ def test_remap_and_missing_imu_lists_topics(tmp_path, module_tractor):
 def test_can_log_frames_are_merged_by_stamp(tmp_path, module_tractor):
     """Raw CAN frames (what --can reads from a candump log) feed the CAN inputs; the bag's own /can/*
     topics are then only passed through."""
-    from rollover_monitor.can.decode import encode_ssi2, encode_wbsd
+    from rollover_monitor.can.encode import encode_ssi2, encode_wbsd
     msgs = synthetic.tip_messages(10.0)
     bag = synthetic.write_bag(tmp_path / 'bag', msgs)
     frames = []

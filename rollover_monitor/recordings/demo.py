@@ -42,7 +42,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rollover_monitor import conversions, topics
-from rollover_monitor.can.decode import J1939Decoder, J1939Encoder
+from rollover_monitor.can.decode import J1939Decoder
+from rollover_monitor.can.encode import J1939Encoder
 from rollover_monitor.estimation.frames import rpy_to_matrix
 from rollover_monitor.physics.model import RolloverModel
 from rollover_monitor.physics.simulate import simulate

@@ -36,7 +36,7 @@ def main(argv=None) -> int:
     import rclpy
 
     from rollover_monitor import topics
-    from rollover_monitor.can.decode import encode_ssi2, encode_wbsd
+    from rollover_monitor.can.encode import encode_ssi2, encode_wbsd
     from rollover_monitor.risk.levels import Level
     from rollover_monitor.ros.testing import Harness, init_context
 

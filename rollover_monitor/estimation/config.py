@@ -1,0 +1,135 @@
+"""Configuration of the roll estimator: every tunable with its unit and default, validated."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from numbers import Integral
+from typing import Any, Optional
+
+import numpy as np
+
+from rollover_monitor.estimation.errors import ConfigError
+from rollover_monitor.estimation.frames import mount_matrix
+
+
+@dataclass(frozen=True)
+class FilterConfig:
+    """All tunables of ``RollFilter``, SI units; defaults suit a tractor IMU at 100-400 Hz.
+
+    Process noise (continuous white-noise power spectral densities):
+      ``roll_accel_psd`` / ``pitch_accel_psd`` (rad²/s³, driving p and q; 10 lets the rate
+      change by ~0.2 rad/s in a 5 ms step without being gated, so the gyro dominates p),
+      ``yaw_accel_psd`` (r), ``long_accel_std`` (m/s², stationary 1-sigma of v̇, also its
+      initial 1-sigma) and ``long_accel_tau_s`` (s, its Gauss-Markov time constant): without
+      a CAN speed, v̇ and pitch are told apart only by this prior (f_x = v̇ - g·sinθ), so a
+      short τ lets the average f_x pin the pitch; ``gyro_bias_psd``
+      (rad²/s³; 1e-6 lets the bias wander ~0.01 rad/s in 100 s).
+    Measurement noise (1-sigma):
+      ``gyro_noise_std`` (rad/s) and ``accel_noise_std`` (m/s²) are used when a sample has no
+      covariance; ``accel_model_noise_std`` (m/s²) is always added (vibration, lever arm,
+      sideslip); ``can_angle_std`` (rad), ``can_speed_std`` (m/s) when a CAN value has no variance.
+    Initial 1-sigma: ``initial_tilt_std`` (rad), ``initial_gyro_bias_std`` (rad/s),
+      ``initial_speed_std`` (m/s, when no recent CAN speed).
+    Gate: ``gate_probability`` (chi-square quantile, 1.0 disables), ``*_gate_recovery``
+      (consecutive rejections before a lock-out is broken; 0 = never).
+    Validation: ``gyro_saturation`` (rad/s, per axis), ``accel_saturation`` (m/s², per axis,
+      default 16 g), ``max_can_angle`` (rad), ``max_can_speed`` (m/s),
+      ``init_accel_tolerance`` (fraction of g).
+    Timing (s): ``max_gap_s`` (longer IMU step resets), ``max_predict_step_s`` (sub-step
+      length of a long prediction), ``can_max_lead_s`` / ``can_max_lag_s`` (window of a CAN
+      stamp around the filter clock), ``speed_init_max_age_s`` (CAN speed usable at init).
+    Model: ``gravity`` (m/s²), ``model_centripetal`` (the ``ω × v`` accelerometer terms).
+    Mount: ``mount_rpy`` (rad, URDF fixed-axis roll, pitch, yaw of the IMU in the base
+      frame) or ``mount_matrix`` (3x3 ``R_base_imu``; when given, ``mount_rpy`` must stay 0).
+    """
+
+    roll_accel_psd: float = 10.0
+    pitch_accel_psd: float = 10.0
+    yaw_accel_psd: float = 2.0
+    long_accel_std: float = 0.5
+    long_accel_tau_s: float = 1.0
+    gyro_bias_psd: float = 1e-6
+
+    gyro_noise_std: float = 0.005
+    accel_noise_std: float = 0.05
+    accel_model_noise_std: float = 0.5
+    can_angle_std: float = math.radians(1.0)
+    can_speed_std: float = 0.1
+
+    initial_tilt_std: float = math.radians(3.0)
+    initial_gyro_bias_std: float = 0.03
+    initial_speed_std: float = 3.0
+
+    gate_probability: float = 0.999
+    gyro_gate_recovery: int = 1
+    accel_gate_recovery: int = 200
+    can_roll_gate_recovery: int = 0
+    can_pitch_gate_recovery: int = 0
+    can_speed_gate_recovery: int = 10
+
+    gyro_saturation: float = 35.0
+    accel_saturation: float = 16.0 * 9.80665
+    max_can_angle: float = math.pi / 2.0
+    max_can_speed: float = 30.0
+    init_accel_tolerance: float = 0.3
+
+    max_gap_s: float = 0.5
+    max_predict_step_s: float = 0.02
+    can_max_lead_s: float = 0.05
+    can_max_lag_s: float = 0.2
+    speed_init_max_age_s: float = 0.5
+
+    gravity: float = 9.80665
+    model_centripetal: bool = True
+    mount_rpy: tuple = (0.0, 0.0, 0.0)
+    mount_matrix: Optional[Any] = None
+
+    def __post_init__(self) -> None:
+        """Check every field; raise ``ConfigError`` naming the first bad one."""
+        positive = ('gyro_noise_std', 'accel_model_noise_std', 'can_angle_std', 'can_speed_std',
+                    'initial_tilt_std', 'initial_gyro_bias_std', 'initial_speed_std',
+                    'gyro_saturation', 'accel_saturation',
+                    'max_can_angle', 'max_can_speed', 'init_accel_tolerance', 'max_gap_s',
+                    'max_predict_step_s', 'gravity', 'roll_accel_psd', 'pitch_accel_psd',
+                    'yaw_accel_psd', 'long_accel_std', 'long_accel_tau_s', 'gyro_bias_psd')
+        non_negative = ('accel_noise_std', 'can_max_lead_s',
+                        'can_max_lag_s', 'speed_init_max_age_s')
+        for name in positive + non_negative:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(f'must be a number, got {value!r}', field=name)
+            if not math.isfinite(value):
+                raise ConfigError('must be finite', field=name)
+            if name in positive and value <= 0.0:
+                raise ConfigError(f'must be > 0, got {value}', field=name)
+            if value < 0.0:
+                raise ConfigError(f'must be >= 0, got {value}', field=name)
+        for name in ('gyro_gate_recovery', 'accel_gate_recovery', 'can_roll_gate_recovery',
+                     'can_pitch_gate_recovery', 'can_speed_gate_recovery'):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, Integral) or value < 0:
+                raise ConfigError(f'must be an integer >= 0, got {value!r}', field=name)
+        p = self.gate_probability
+        if isinstance(p, bool) or not isinstance(p, (int, float)) or not 0.0 < p <= 1.0:
+            raise ConfigError(f'must be in (0, 1], got {p!r}', field='gate_probability')
+        if self.max_can_angle > math.pi / 2.0:
+            raise ConfigError('must be <= pi/2 (Euler roll/pitch range)', field='max_can_angle')
+        if not isinstance(self.model_centripetal, bool):
+            raise ConfigError('must be a bool', field='model_centripetal')
+        if self.mount_matrix is not None and any(float(a) != 0.0 for a in self.mount_rpy):
+            raise ConfigError('give either mount_rpy or mount_matrix, not both', field='mount_rpy')
+        rot = mount_matrix(self.mount_rpy, self.mount_matrix)  # raises ConfigError if unusable
+        # store plain tuples: the config stays hashable and comparable
+        object.__setattr__(self, 'mount_rpy', tuple(float(a) for a in self.mount_rpy))
+        if self.mount_matrix is not None:
+            object.__setattr__(self, 'mount_matrix', tuple(tuple(float(v) for v in row)
+                                                           for row in rot))
+
+    def rotation(self) -> np.ndarray:
+        """``R_base_imu`` (3x3) of this configuration."""
+        return mount_matrix(self.mount_rpy, self.mount_matrix)
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        """Names of all fields (for parameter declaration in a shell)."""
+        return tuple(f.name for f in fields(cls))
