@@ -126,10 +126,14 @@ class Monitor:
 
     # ---------------------------------------------------------------- state
     def _stamp_of(self, stamp_ns) -> int:
+        """The stamp of an input, or the monitor's clock when the stamp itself is unusable (not an
+        integer, negative): such an input is rejected by the filter and must not move the clock."""
         try:
             s = int(stamp_ns)
         except (TypeError, ValueError, OverflowError):
-            s = self.clock_ns or 0
+            s = -1
+        if s < 0:
+            return self.clock_ns if self.clock_ns is not None else 0
         if self.clock_ns is None or s > self.clock_ns:
             self.clock_ns = s
         return s
@@ -166,8 +170,13 @@ class Monitor:
         return out
 
     def fault_reason(self, now_ns: int) -> str:
-        missing = [f'{n} {"never received" if math.isinf(a) else f"silent {a:.2f} s"}'
-                   for n, a in self.stale_inputs(now_ns) if self.required[n]]
+        def why(name, age):
+            if not math.isinf(age):
+                return f'{name} silent {age:.2f} s'
+            if self.inputs[name].last_valid_ns is None:
+                return f'{name} never received'
+            return f'{name} stamped ahead of the clock'
+        missing = [why(n, a) for n, a in self.stale_inputs(now_ns) if self.required[n]]
         if not self.filter.initialised:
             missing.append('estimator not initialised')
         return '; '.join(missing)

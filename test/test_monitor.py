@@ -137,3 +137,25 @@ def test_a_stamp_from_the_future_does_not_leave_the_clock_ahead():
             m.update_measurement(ScalarMeasurement(s, 'speed', 0.0))
         levels.append(m.tick(s + 1 * MS).level)
     assert levels[-50:] == [Level.OK] * 50
+
+
+def test_negative_stamp_is_rejected_and_does_not_move_the_clock():
+    m = make()
+    _, last = run_level_ok(m)
+    out = m.update_imu(ImuSample(-5_000_000_000, [0, 0, 0], [0, 0, G]))
+    assert not out.accepted and out.stamp_ns == last and m.clock_ns == last
+    assert m.counts()['imu']['reasons'].get('invalid') == 1
+
+
+def test_required_slope_silence_is_a_sensor_fault():
+    m = make(**{'inputs.require_slope': True})
+    out, last = run_level_ok(m)
+    assert out.level == Level.SENSOR_FAULT and 'slope never received' in out.risk.reasons[0]
+    for i in range(1, 20):
+        s = last + i * 5 * MS
+        m.update_measurement(ScalarMeasurement(s, 'roll', 0.0))
+        m.update_measurement(ScalarMeasurement(s, 'pitch', 0.0))
+        out = m.update_imu(imu(s))
+    assert out.level == Level.OK
+    out = m.tick(s + 501 * MS)                 # slope silent past its 0.5 s timeout (IMU too)
+    assert out.level == Level.SENSOR_FAULT and 'slope silent' in out.risk.reasons[0]

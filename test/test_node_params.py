@@ -188,3 +188,22 @@ def test_bad_parameter_value_stops_startup_with_a_message():
     assert proc.returncode == 2, proc.stderr
     assert 'thresholds.danger_margin_deg' in proc.stderr and 'not started' in proc.stderr
     assert 'Traceback' not in proc.stderr
+
+
+@pytest.mark.parametrize('content, expect', [
+    ('rollover_monitor:\n  ros__parameters:\n    thresholds:\n      caution_margin_dg: 3.0\n',
+     "unknown parameter 'thresholds.caution_margin_dg'"),
+    ('rollover_monitor:\n  ros__parameters:\n    thresholds:\n      caution_margin_deg: 300.0\n',
+     'thresholds.caution_margin_deg'),
+    ('rollover_monitor: [\n', 'bad --ros-args or --params-file'),
+])
+def test_bad_params_file_stops_the_start_with_a_named_error(tmp_path, content, expect):
+    """A typo, an out-of-range value or an unparseable file: exit code 2, a message naming it, no traceback."""
+    path = tmp_path / 'bad.yaml'
+    path.write_text(content)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(test_domain_id()))
+    res = subprocess.run([sys.executable, '-m', 'rollover_monitor.ros.node', '--ros-args', '--params-file', str(path),
+                          '-p', 'can.interface:=virtual'], capture_output=True, text=True, timeout=60, env=env)
+    assert res.returncode == 2
+    assert expect in res.stdout + res.stderr
+    assert 'Traceback' not in res.stdout + res.stderr

@@ -285,6 +285,14 @@ class Replayer:
                         pending = 0
         except DamagedRecordingError as exc:
             error = exc
+        except Exception as exc:  # noqa: BLE001 - corrupt data inside an intact-looking chunk
+            # rosbags does not check chunk CRCs: flipped bytes surface as garbage stamps or CDR
+            # that the decoder or the writer cannot take. Stop there, as at any damage, and keep
+            # everything done so far.
+            error = DamagedRecordingError(
+                f'{reader.path}: corrupt data after {self.messages} messages '
+                f'({type(exc).__name__}: {exc}); replayed up to there', path=reader.path,
+                messages_read=self.messages)
         finally:
             if bar is not None:
                 bar.update(pending)

@@ -161,7 +161,12 @@ class RolloverMonitorNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except Exception as exc:  # noqa: BLE001 - RCLError: unreadable --params-file, bad --ros-args
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        sys.stderr.write(f'{NODE_NAME}: not started: bad --ros-args or --params-file: {first}\n')
+        return 2
     node = None
     try:
         node = RolloverMonitorNode()

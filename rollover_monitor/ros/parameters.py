@@ -83,6 +83,14 @@ def declare_all(node) -> dict:
     Raises ConfigurationError naming the parameter when an override has the wrong type, is out
     of range or fails ``check_value``.
     """
+    # rclpy silently ignores overrides of undeclared names: a typo in a params file would run
+    # the machine on defaults. Refuse them (use_sim_time and qos_overrides belong to rclpy).
+    known = {p.name for p in PARAMS} | {'use_sim_time', 'start_type_description_service'}
+    unknown = sorted(n for n in getattr(node, '_parameter_overrides', {})
+                     if n not in known and not n.startswith('qos_overrides.'))
+    if unknown:
+        raise ConfigurationError(f'unknown parameter{"s" if len(unknown) > 1 else ""} '
+                                 f'{", ".join(repr(n) for n in unknown)} (see config/monitor.yaml)')
     values = {}
     for p in PARAMS:
         try:
