@@ -170,7 +170,8 @@ def test_can_log_frames_are_merged_by_stamp(tmp_path, module_tractor):
     assert sm['counts']['/can/slope']['passed_through'] == 100
     assert [(c['from'], c['to']) for c in sm['levels']['changes']] == TIP_SEQUENCE
     out = read_all(tmp_path / 'out' / 'output_bag')
-    assert sum(1 for m in out if m[0] == topics.CAN_SLOPE) == 200     # recorded + decoded from the log
+    assert sum(1 for m in out if m[0] == topics.CAN_SLOPE) == 100     # decoded from the log
+    assert sum(1 for m in out if m[0] == '/recorded' + topics.CAN_SLOPE) == 100   # the bag's own, renamed
 
 
 def test_fast_serialisers_match_rosbags():

@@ -13,9 +13,10 @@ def register(sub) -> None:
         'replay', help='run the monitor over a recording (rosbag2 mcap/sqlite3 + optional CAN log): '
                        'output bag, plots, summary',
         description='Replay a rosbag2 recording (mcap or sqlite3; /imu/data and the decoded CAN topics /can/*) '
-                    'through the monitor as fast as possible, in stamp order, with the settings of a node '
-                    'parameter file. Raw CAN frames from a candump .log or .asc file can be merged in (--can): '
-                    'they are then the CAN source and the bag\'s /can/* topics are only passed through. '
+                    'through the monitor as fast as possible, in the bag\'s order (as the node would have received it), '
+                    'with the settings of a node parameter file. Raw CAN frames from a candump .log or .asc file '
+                    'can be merged in by stamp (--can): they are then the CAN source and the bag\'s /can/* '
+                    'topics are passed through as /recorded/can/*. '
                     'Writes OUT/output_bag (inputs + every output topic of the node), OUT/report/*.png, '
                     'OUT/summary.json and OUT/summary.txt. A damaged bag is replayed up to the damage '
                     '(outputs kept, summary marked incomplete) and ends with exit code 2.')

@@ -256,7 +256,9 @@ class Replayer:
                 self.counts[t.name] = TopicCounts(t.msgtype)
             else:
                 tc = TopicCounts(t.msgtype, role='passed through')
-                if t.name in topics.OUTPUT_TOPICS:
+                if t.name in topics.OUTPUT_TOPICS or (can_log and t.name in INPUT_KINDS):
+                    # Recorded outputs, and with --can the recorded /can/* topics, keep their data
+                    # under /recorded/... so the output bag's own topics have one source each.
                     tc.renamed_to = RECORDED_PREFIX + t.name
                 self.counts[t.name] = tc
 
