@@ -37,7 +37,11 @@ def test_slow_tip_raises_caution_warning_danger_before_tipping(context, tmp_path
     assert TIP_DEG == pytest.approx(48.9, abs=0.05)
     channel = unique('rollover_slow_tip')
     record = tuple(topics.OUTPUT_TOPICS) + (topics.CAN_SLOPE, topics.CAN_WHEEL_SPEED)
+    # The IMU is published in real time from this loop; a loaded machine can stall it for more
+    # than the 0.1 s IMU timeout, which is tested on sim time in test_node_faults.py. Here the
+    # timeouts are generous so the test checks the order of the warnings only.
     params = {'can.interface': 'virtual', 'can.channel': channel,
+              'inputs.imu_timeout_s': 1.0, 'inputs.speed_timeout_s': 2.0,
               'blackbox.directory': str(tmp_path), 'blackbox.pre_s': 2.0, 'blackbox.post_s': 0.5}
     h = Harness(context, params, record=record)
     bus = can.Bus(interface='virtual', channel=channel)
@@ -67,7 +71,10 @@ def test_slow_tip_raises_caution_warning_danger_before_tipping(context, tmp_path
             if Level.DANGER in first_seen:
                 break
         seq = h.level_sequence()
-        risk = [lv for lv in seq if lv != Level.SENSOR_FAULT]
+        risk = []
+        for lv in seq:                      # risk levels in order, a fault episode aside
+            if lv != Level.SENSOR_FAULT and (not risk or risk[-1] != lv):
+                risk.append(lv)
         assert risk[:4] == [Level.OK, Level.CAUTION, Level.WARNING, Level.DANGER], seq
         for lv in (Level.CAUTION, Level.WARNING, Level.DANGER):
             assert first_seen[lv] < TIP_DEG, (lv, first_seen)
