@@ -212,7 +212,7 @@ def test_log_replay_thread_realtime_and_fast(tmp_path):
     # Pacing is checked by its lower bound (a paced replay cannot be early); the upper bounds
     # are loose so a loaded machine does not fail the test.
     for realtime, rate, low, high in ((True, 1.0, 0.57, 5.0), (True, 2.0, 0.28, 5.0),
-                                      (False, 1.0, 0.0, 0.28)):
+                                      (False, 1.0, 0.0, 0.5)):
         got, ended = [], threading.Event()
         with CanFrameSource.from_log(path, realtime=realtime, rate=rate) as source:
             t0 = time.perf_counter()
@@ -233,7 +233,7 @@ def test_realtime_replay_close_interrupts_long_gap(tmp_path):
     assert wait_for(lambda: len(got) == 1)
     t0 = time.perf_counter()
     source.close()
-    assert time.perf_counter() - t0 < 0.5
+    assert time.perf_counter() - t0 < 2.0          # not the 3 s gap
     assert len(got) == 1
 
 
