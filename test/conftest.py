@@ -16,3 +16,14 @@ THESIS_TRACTOR = ROOT / 'config' / 'thesis_tractor.yaml'
 def tractor():
     from rollover_monitor.tractor import load_tractor
     return load_tractor(THESIS_TRACTOR)
+
+
+@pytest.fixture(scope='module')
+def context():
+    """An rclpy context on this test process's own DDS domain, shut down after the module."""
+    import rclpy
+
+    from rollover_monitor.ros.testing import init_context
+    ctx = init_context()
+    yield ctx
+    rclpy.shutdown(context=ctx)

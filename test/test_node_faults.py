@@ -14,19 +14,11 @@ from rollover_monitor import topics
 from rollover_monitor.can.encode import encode_ssi2, encode_wbsd
 from rollover_monitor.monitor import DIAG_ERROR, DIAG_OK, DIAG_STALE, DIAG_WARN
 from rollover_monitor.risk.levels import Level
-from rollover_monitor.ros.testing import Harness, diag_level, diag_values, imu_message, init_context, unique
+from rollover_monitor.ros.testing import Harness, diag_level, diag_values, imu_message, unique
 
 ROLL = math.radians(10.0)
 DT = 0.005
 TOPIC_CAN = {'can.enabled': False}        # CAN values from /can/* topics, published by the test
-
-
-@pytest.fixture(scope='module')
-def context():
-    import rclpy
-    ctx = init_context()
-    yield ctx
-    rclpy.shutdown(context=ctx)
 
 
 @pytest.fixture

@@ -17,19 +17,11 @@ from rclpy.parameter import Parameter
 from rollover_monitor import topics
 from rollover_monitor.monitor import DIAG_STALE
 from rollover_monitor.risk.levels import Level
-from rollover_monitor.ros.testing import Harness, diag_level, init_context, test_domain_id, unique
+from rollover_monitor.ros.testing import Harness, diag_level, test_domain_id, unique
 from rollover_monitor.settings import PARAMS, load_params_file
 
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS_FILE = ROOT / 'config' / 'monitor.yaml'
-
-
-@pytest.fixture(scope='module')
-def context():
-    import rclpy
-    ctx = init_context()
-    yield ctx
-    rclpy.shutdown(context=ctx)
 
 
 @pytest.fixture

@@ -15,18 +15,10 @@ import pytest
 from rollover_monitor import topics
 from rollover_monitor.can.encode import encode_ssi2, encode_wbsd
 from rollover_monitor.risk.levels import Level
-from rollover_monitor.ros.testing import Harness, init_context, unique
+from rollover_monitor.ros.testing import Harness, unique
 
 TIP_DEG = math.degrees(math.atan2(0.688, 0.6))
 START_DEG, HOLD_S, RATE_DEG_S = 24.0, 1.0, 2.0
-
-
-@pytest.fixture(scope='module')
-def context():
-    import rclpy
-    ctx = init_context()
-    yield ctx
-    rclpy.shutdown(context=ctx)
 
 
 def roll_deg_at(t):

@@ -12,18 +12,10 @@ import pytest
 
 from rollover_monitor import topics
 from rollover_monitor.risk.levels import Level
-from rollover_monitor.ros.testing import Harness, init_context
+from rollover_monitor.ros.testing import Harness
 
 ROLL = math.radians(25.0)
 DT = 0.005
-
-
-@pytest.fixture(scope='module')
-def context():
-    import rclpy
-    ctx = init_context()
-    yield ctx
-    rclpy.shutdown(context=ctx)
 
 
 def drive(context, speed, yaw_rate, seconds=2.0):
