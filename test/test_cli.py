@@ -193,3 +193,19 @@ def test_bad_input_exits_2_with_one_line(tmp_path, argv, mentions):
     assert lines[0].startswith('rollover-monitor')
     assert 'error' in lines[0] and mentions in lines[0]
     assert not (tmp_path / 'o').exists()     # nothing written on a bad tractor file
+
+
+def test_simulate_reports_static_tipping_angle_on_the_slope(tmp_path):
+    """Cm over the lower wheel edge at atan(0.688/0.6) = 48.9 deg from level: 36.9 deg left on 12 deg."""
+    import json
+    import math
+    import subprocess
+    import sys
+    res = subprocess.run([sys.executable, '-m', 'rollover_monitor.cli', 'simulate', '--slope', '12',
+                          '--out', str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    summary = json.loads((tmp_path / 'summary.json').read_text())
+    tip = math.degrees(math.atan2(0.688, 0.6))
+    assert summary['static_tip_angle_deg'] == pytest.approx(tip)
+    assert summary['static_margin_on_slope_deg'] == pytest.approx(tip - 12.0)
+    assert '36.9 deg of tilt left' in res.stdout

@@ -93,11 +93,15 @@ def cmd_simulate(args) -> int:
     traj.write_csv(out / 'simulation.csv')
     plot_simulation(traj, out / 'simulation.png')
     summary = {'tractor': tractor.name, 'slope_deg': args.slope, 'model': args.model, 'laws': model.law_names,
+               'static_tip_angle_deg': math.degrees(tractor.static_tip_angle),
+               'static_margin_on_slope_deg': math.degrees(tractor.static_tip_angle) - args.slope,
                'outcome': traj.outcome, 'e_rops_J': traj.e_rops, 'ke_max_J': traj.ke_max,
                'losses_J': {k: float(v[-1]) for k, v in traj.losses.items()},
                'max_ledger_residual': float(traj.ledger_residual().max()), 'events': traj.events}
     (out / 'summary.json').write_text(json.dumps(summary, indent=2))
+    tip = math.degrees(tractor.static_tip_angle)
     print(f'{tractor.name}, slope {args.slope:g} deg, {args.model} model: {traj.outcome}')
+    print(f'  static tipping angle {tip:.1f} deg from level: {tip - args.slope:.1f} deg of tilt left on this slope')
     for ev in traj.events:
         print(f'  {ev["phase"]} at t = {ev["t"]:.3f} s ({ev["law"]}): KE {ev["ke_before"]:.0f} J -> {ev["ke_after"]:.0f} J')
     print(f'  E_ROPS = {traj.e_rops:.0f} J, max KE = {traj.ke_max:.0f} J; wrote {out}/simulation.csv, simulation.png')
