@@ -245,3 +245,45 @@ def test_salvage_of_a_cut_compressed_mcap_gives_the_intact_chunks(tmp_path):
         for m in reader.messages():
             got.append((m.topic, m.log_ns, m.raw))
     assert 0 < len(got) < len(full) and got == full[:len(got)]
+
+
+def _checksum_chunks_and_corrupt(mcap: Path, corrupt_chunk: int) -> int:
+    """Give every (uncompressed) chunk its CRC, as recorders such as ros2 bag do, then flip bytes
+    inside chunk number `corrupt_chunk` (1-based). Returns the number of chunks."""
+    import struct
+    import zlib
+    from rollover_monitor.recordings.mcap_salvage import MAGIC
+    b = bytearray(mcap.read_bytes())
+    off, n = len(MAGIC), 0
+    while off < len(b):
+        op, length = struct.unpack_from('<BQ', b, off)
+        if op == 0x06:                                  # chunk: start, end, usize, crc, compression, csize
+            c = off + 9
+            comp_len = struct.unpack_from('<I', b, c + 28)[0]
+            csize = struct.unpack_from('<Q', b, c + 32 + comp_len)[0]
+            data_at = c + 40 + comp_len
+            struct.pack_into('<I', b, c + 24, zlib.crc32(bytes(b[data_at:data_at + csize])))
+            n += 1
+            if n == corrupt_chunk:
+                for i in range(data_at + 100, data_at + 140):
+                    b[i] ^= 0x5A
+        if op in (0x0F, 0x02):
+            break
+        off += 9 + length
+    mcap.write_bytes(bytes(b))
+    return n
+
+
+def test_corrupt_chunk_replays_up_to_the_damage(tmp_path, capsys):
+    """Bytes flipped inside a checksummed chunk: the chunks before it are replayed, outputs are kept,
+    the summary says truncated, and the command ends with one line and exit code 2."""
+    bag = synthetic.write_bag(tmp_path / 'crc', synthetic.tip_messages(30.0))
+    mcap = next(Path(bag).glob('*.mcap'))
+    assert _checksum_chunks_and_corrupt(mcap, 2) >= 2
+    rc = cli.main(['replay', str(bag), '--out', str(tmp_path / 'out'), '--quiet'])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and 'checksum' in err[0].lower()
+    summary = json.loads((tmp_path / 'out' / 'summary.json').read_text())
+    assert summary['complete'] is False and summary['truncated'] is True
+    assert (tmp_path / 'out' / 'report' / 'overview.png').is_file()
+    assert summary['counts']['/imu/data']['messages'] > 1000          # the first chunk was replayed
