@@ -266,3 +266,25 @@ def test_can_log_file_is_replayed_then_reported_finished(make, tmp_path):
     assert diag_level(st) == DIAG_WARN and diag_values(st)['source'] == str(log)
     assert int(diag_values(st)['values']) == 30                   # 10 x (roll, pitch, speed)
     assert still_publishing(h, sim=False)
+
+
+def test_out_of_range_and_nan_can_values_are_rejected_and_counted(make):
+    """A slope beyond the physical range (|roll| > 90 deg), a NaN slope and an absurd speed on the
+    /can/* topics are rejected, counted in their diagnostics, and never change the level."""
+    h = make({**TOPIC_CAN, 'diagnostics.period_s': 0.1})
+    run(h, 0.5, speed=0.0)
+    assert h.levels()[-1] == Level.OK
+    for bad in (math.radians(120.0), math.nan, -math.inf):
+        h.publish_slope(bad, 0.0)
+        h.advance(DT)
+        h.publish_imu(ROLL)
+    h.publish_speed(400.0)                                  # 400 m/s: not a tractor
+    run(h, 0.3, speed=0.0)
+    h.spin_for(0.05)
+    counts = h.node.monitor.counts()
+    assert counts['slope']['reasons'].get('invalid', 0) >= 3, counts
+    assert counts['speed']['reasons'].get('invalid', 0) >= 1, counts
+    slope = diag_values(h.find_diagnostic(': can slope', lambda s: int(diag_values(s).get('rejected', 0)) >= 3))
+    assert int(slope['rejected_invalid']) >= 3, slope
+    assert h.levels()[-1] == Level.OK
+    assert still_publishing(h)
