@@ -1,0 +1,68 @@
+"""The house rules: no import runs up a floor, and the core imports no ROS, bag or CAN-bus library."""
+import ast
+from pathlib import Path
+
+PKG = Path(__file__).resolve().parent.parent / 'rollover_monitor'
+
+# floor of each module (first match wins): 0 ground, 1 physics, 2 domain, 3 pipelines, 4 shells
+FLOORS = [
+    ('recordings.schedule', 3), ('recordings.summary', 3), ('recordings.errors', 3),
+    ('recordings.mcap_salvage', 3), ('recordings', 4),         # the rest of recordings/ is the bag shell
+    ('tractor', 0), ('paths', 0), ('errors', 0),
+    ('physics', 1), ('standards', 1),
+    ('estimation', 2), ('risk', 2), ('can', 2),
+    ('monitor', 3), ('settings', 3), ('topics', 3), ('conversions', 3), ('plots', 3),
+    ('cli', 4), ('commands', 4), ('ros', 4), ('canbus', 4),
+]
+SHELL_LIBRARIES = ('rclpy', 'rosbags', 'can', 'sensor_msgs', 'std_msgs', 'geometry_msgs', 'diagnostic_msgs',
+                   'rosgraph_msgs', 'rcl_interfaces')
+
+
+def floor(module: str):
+    rel = module.removeprefix('rollover_monitor.')
+    for prefix, level in FLOORS:
+        if rel == prefix or rel.startswith(prefix + '.'):
+            return level
+    return None
+
+
+def modules():
+    for path in sorted(PKG.rglob('*.py')):
+        parts = path.relative_to(PKG.parent).with_suffix('').parts
+        name = '.'.join(parts[:-1] if parts[-1] == '__init__' else parts)
+        yield name, ast.parse(path.read_text())
+
+
+def imports(tree):
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            yield node.module
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                yield alias.name
+
+
+def test_every_module_has_a_floor():
+    assert [m for m, _ in modules() if m != 'rollover_monitor' and floor(m) is None] == []
+
+
+def test_no_import_runs_up_a_floor():
+    up = []
+    for name, tree in modules():
+        me = floor(name)
+        for target in imports(tree):
+            if target.startswith('rollover_monitor.') and me is not None:
+                there = floor(target)
+                if there is not None and there > me:
+                    up.append(f'{name} (floor {me}) imports {target} (floor {there})')
+    assert up == []
+
+
+def test_core_imports_no_ros_bag_or_can_bus_library():
+    bad = []
+    for name, tree in modules():
+        if floor(name) is not None and floor(name) < 4:
+            for target in imports(tree):
+                if target.split('.')[0] in SHELL_LIBRARIES:
+                    bad.append(f'{name} imports {target}')
+    assert bad == []
