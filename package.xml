@@ -18,9 +18,13 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-can</exec_depend>
+  <!-- filterpy, cantools and rosbags come from PyPI (rosdep's "-pip" keys); requirements.txt pins
+       every runtime and test dependency for a plain pip install (make test / make demo). -->
   <exec_depend>python3-filterpy-pip</exec_depend>
   <exec_depend>python3-cantools-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
