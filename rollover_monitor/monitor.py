@@ -141,20 +141,17 @@ class Monitor:
     def _count(self, name, res, stamp):
         st = self.inputs[name]
         st.received += 1
-        if res.accepted:
+        # A time-reset sample re-initialises the filter: it was used, not lost.
+        if res.accepted or res.reason == 'time_reset':
             st.accepted += 1
             st.last_valid_ns = stamp
+            if res.reason == 'time_reset':
+                st.reasons['reset_and_used'] = st.reasons.get('reset_and_used', 0) + 1
         else:
             st.rejected += 1
             st.reasons[res.reason] = st.reasons.get(res.reason, 0) + 1
-            if res.reason in ('gated', 'time_reset') and name == 'imu':
+            if res.reason == 'gated' and name == 'imu':
                 st.last_valid_ns = stamp       # the sensor is alive; one sample disagreed
-        if res.reason == 'time_reset':
-            # The reset sample re-initialises the filter: it was used, not lost.
-            st.rejected -= 1
-            st.accepted += 1
-            st.reasons['time_reset'] -= 1
-            st.reasons['reset_and_used'] = st.reasons.get('reset_and_used', 0) + 1
 
     def stale_inputs(self, now_ns: int) -> list:
         """Inputs silent (no valid sample) for longer than their timeout, with the silence in s."""
@@ -226,7 +223,7 @@ class Monitor:
                     level, msg = DIAG_WARN, f'{new_rejects} samples rejected since the last report'
                 else:
                     level, msg = DIAG_OK, 'ok'
-            out.append(Diagnostic(f'{node}: {labels[name]}', level, msg, hw, _strings(values)))
+            out.append(Diagnostic(f'{node}: {labels[name]}', level, msg, hw, diagnostic_strings(values)))
         est = self.filter.state()
         fc = self.filter.counters
         ev = {'initialised': est.initialised, 'time_resets': fc.get('time_reset', 0),
@@ -244,7 +241,7 @@ class Monitor:
             e_level, e_msg = DIAG_WARN, f'{self.time_resets} resets on stamps going backwards or gaps'
         else:
             e_level, e_msg = DIAG_OK, 'ok'
-        out.append(Diagnostic(f'{node}: estimator', e_level, e_msg, hw, _strings(ev)))
+        out.append(Diagnostic(f'{node}: estimator', e_level, e_msg, hw, diagnostic_strings(ev)))
         out.append(self.risk_diagnostic(now_ns, node))
         return out
 
@@ -257,7 +254,7 @@ class Monitor:
         level = {Level.OK: DIAG_OK, Level.CAUTION: DIAG_WARN, Level.WARNING: DIAG_WARN,
                  Level.DANGER: DIAG_ERROR, Level.SENSOR_FAULT: DIAG_ERROR}[r.level]
         fault = self.fault_reason(now_ns)
-        if r.level == Level.SENSOR_FAULT and any(n for n, _ in self.stale_inputs(now_ns) if self.required[n]):
+        if r.level == Level.SENSOR_FAULT and any(self.required[n] for n, _ in self.stale_inputs(now_ns)):
             level = DIAG_STALE
         msg = r.level.name + (': ' + '; '.join(r.reasons) if r.reasons else '')
         values = {'level': r.level.name, 'side': r.side, 'tilt_deg': f'{r.tilt_deg:.3f}',
@@ -269,8 +266,9 @@ class Monitor:
                   'stop_request': r.stop_request, 'level_changes': self.risk.levels.transitions}
         if fault:
             values['fault'] = fault
-        return Diagnostic(f'{node}: rollover risk', level, msg, hw, _strings(values))
+        return Diagnostic(f'{node}: rollover risk', level, msg, hw, diagnostic_strings(values))
 
 
-def _strings(values: dict) -> dict:
+def diagnostic_strings(values: dict) -> dict:
+    """KeyValue strings of a diagnostic: booleans as true/false, everything else str()."""
     return {k: (str(v).lower() if isinstance(v, bool) else str(v)) for k, v in values.items()}

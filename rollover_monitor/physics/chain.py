@@ -105,11 +105,10 @@ def energy_chain(model, slope, phi0=None, omega0=0.0, **law_overrides) -> ChainR
     barrier_f = np.where(top3 > phi_e, mg * (chain.cm_height(2, top3) - chain.cm_height(2, phi_e)), 0.0)
     continuous = reaches & (out_e.omega > 0) & (ke_f > barrier_f)
     ke_max = np.where(tips, np.maximum.reduce([ke0 + zero, ke_b, np.where(reaches, ke_d, ke_c)]), ke0 + zero)
-    tips_b = np.asarray(tips)
     return ChainResult(slope=slope,
-                       ke_before_wheel=np.where(tips_b, ke_b, zero),
-                       tyre_loss=np.where(tips_b, tyre, zero),
-                       ke_after_wheel=np.where(tips_b, ke_c, zero),
+                       ke_before_wheel=np.where(tips, ke_b, zero),
+                       tyre_loss=np.where(tips, tyre, zero),
+                       ke_after_wheel=np.where(tips, ke_c, zero),
                        reaches_rops=reaches, ke_before_rops=ke_d, e_rops=e_rops, ground=ground,
                        sliding=sliding, ke_after_rops=ke_f, continuous=continuous, ke_max=ke_max,
-                       tips=tips_b)
+                       tips=tips)

@@ -69,15 +69,6 @@ class Trajectory:
                            + [f'{self.losses[n][i]:.6f}' for n in names])
 
 
-class _Recorder:
-    def __init__(self, names):
-        self.rows = []
-        self.names = names
-
-    def add(self, t, phi, omega, ke, pe, phase, losses):
-        self.rows.append((t, phi, omega, ke, pe, phase, dict(losses)))
-
-
 def simulate(model, slope: float, phi0: float | None = None, omega0: float = 0.01,
              dt: float = 0.002, t_max: float = 20.0) -> Trajectory:
     """Simulate one rollover on `slope` (rad) from roll angle phi0 with roll rate omega0.
@@ -100,7 +91,7 @@ def simulate(model, slope: float, phi0: float | None = None, omega0: float = 0.0
     omega = float(omega0)
     y_start = float(chain.cm_height(0, phi))
     energy_start = 0.5 * inertia[0] * omega ** 2
-    rec = _Recorder(names)
+    rows = []   # (t, phi, omega, ke, pe, phase, losses)
     events = []
     t0 = 0.0
     outcome = 'no tip'
@@ -142,14 +133,14 @@ def simulate(model, slope: float, phi0: float | None = None, omega0: float = 0.0
         ev.append(stopped)
         if k == 2 and phi >= top[2]:
             outcome = 'continuous rolling'
-            rec.add(t0, phi, omega, 0.5 * ik * omega ** 2, pe_of(k, phi), 'F', losses)
+            rows.append((t0, phi, omega, 0.5 * ik * omega ** 2, pe_of(k, phi), 'F', dict(losses)))
             break
         y0 = [phi, omega] + [losses[e.name] for e in effects]
         sol = solve_ivp(rhs, (t0, t0 + t_max), y0, method='DOP853', rtol=1e-11, atol=1e-12,
                         events=ev, dense_output=True)
         t_end = float(sol.t[-1])
         # Samples on the global grid k * dt (so runs line up with a recording), plus the phase's end.
-        first = 0 if not rec.rows else int(np.floor(t0 / dt)) + 1
+        first = 0 if not rows else int(np.floor(t0 / dt)) + 1
         grid = dt * np.arange(first, int(np.ceil(t_end / dt)))
         grid = grid[grid < t_end]
         for tt in list(grid) + [t_end]:
@@ -157,8 +148,8 @@ def simulate(model, slope: float, phi0: float | None = None, omega0: float = 0.0
             ls = dict(losses)
             for j, e in enumerate(effects):
                 ls[e.name] = float(y[2 + j])
-            rec.add(float(tt), float(y[0]), float(y[1]), 0.5 * ik * y[1] ** 2, pe_of(k, y[0]),
-                    label(k, y[0]), ls)
+            rows.append((float(tt), float(y[0]), float(y[1]), 0.5 * ik * y[1] ** 2, pe_of(k, y[0]),
+                         label(k, y[0]), ls))
         yend = sol.y[:, -1]
         phi, omega = float(yend[0]), float(yend[1])
         for j, e in enumerate(effects):
@@ -193,11 +184,10 @@ def simulate(model, slope: float, phi0: float | None = None, omega0: float = 0.0
         events.append({'phase': phase, 't': t0, 'roll_deg': float(np.degrees(phi)), 'law': law.name,
                        'ke_before': ke_before, 'ke_after': ke_after,
                        'losses': {n: float(v) for n, v in out.losses.items()}})
-        rec.add(t0, phi, omega, ke_after, pe_of(k + 1, phi), phase, losses)
+        rows.append((t0, phi, omega, ke_after, pe_of(k + 1, phi), phase, dict(losses)))
         if omega <= 0:
             outcome = 'stopped on the wheel face' if k == 0 else 'non-continuous rolling'
             break
-    rows = rec.rows
     arr = lambda i: np.array([r[i] for r in rows], dtype=float)  # noqa: E731
     loss_series = {n: np.array([r[6].get(n, 0.0) for r in rows]) for n in names}
     e_rops = float(loss_series['rops'][-1])

@@ -214,22 +214,9 @@ class McapSalvage:
         return msgs
 
     def scan_channels(self) -> dict[int, SalvageChannel]:
-        """Read the whole intact part once for its schemas and channels (messages skipped)."""
-        with self.path.open('rb') as fh:
-            try:
-                for op, content, offset, complete in self._records(fh):
-                    if op == OP_SCHEMA:
-                        self._schema(content)
-                    elif op == OP_CHANNEL:
-                        self._channel(content)
-                    elif op == OP_CHUNK:
-                        for _t, cid, _d in self._chunk_messages(content, offset, complete):
-                            self.counts[cid] = self.counts.get(cid, 0) + 1
-                    elif op == OP_MESSAGE:
-                        cid = struct.unpack_from('<H', content, 0)[0]
-                        self.counts[cid] = self.counts.get(cid, 0) + 1
-            except SalvageDamage as dmg:
-                self.damage = dmg
+        """Read the whole intact part once for its schemas, channels and message counts."""
+        for ch, _log_time, _data in self.messages():
+            self.counts[ch.id] = self.counts.get(ch.id, 0) + 1
         return self.channels
 
     def messages(self):

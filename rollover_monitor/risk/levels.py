@@ -7,7 +7,6 @@ the current level has been held for `min_hold` seconds, so it does not flicker.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -88,7 +87,7 @@ class LevelMachine:
         held = (stamp_ns - self.since_ns) * 1e-9 >= self.th.min_hold_s
         if held:
             # Fall only as far as the figures allow with the hysteresis band applied.
-            relaxed = raw_level(self.th, margin_deg, ttr_s if math.isfinite(ttr_s) else ttr_s, energy_margin,
+            relaxed = raw_level(self.th, margin_deg, ttr_s, energy_margin,
                                 rops_ratio, margin_bonus=self.th.margin_hysteresis_deg,
                                 ttr_bonus=self.th.ttr_hysteresis_s)
             if relaxed < self.level:

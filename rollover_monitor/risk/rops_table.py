@@ -27,7 +27,7 @@ class RopsEnergyTable:
 
     def lookup(self, slope: float, ke_at_tip: float) -> tuple[float, bool]:
         """(E_ROPS in J, continuous rolling?) for a rollover down `slope` (rad) with `ke_at_tip` J."""
-        s = min(max(abs(slope), 0.0), float(self.slopes[-1]))
+        s = min(abs(slope), float(self.slopes[-1]))
         k = min(max(ke_at_tip, 0.0), float(self.kes[-1]))
         fs = s / (self.slopes[1] - self.slopes[0])
         fk = k / (self.kes[1] - self.kes[0])

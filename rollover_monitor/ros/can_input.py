@@ -23,7 +23,7 @@ import time
 
 from rclpy.clock import Clock, ClockType
 
-from rollover_monitor.monitor import DIAG_ERROR, DIAG_OK, DIAG_WARN, Diagnostic
+from rollover_monitor.monitor import DIAG_ERROR, DIAG_OK, DIAG_WARN, Diagnostic, diagnostic_strings
 
 RETRY_S = 5.0
 MAX_BATCHES = 2000          # decoded batches waiting for the executor before the oldest are dropped
@@ -169,7 +169,7 @@ class CanInput:
         else:
             level, msg = DIAG_OK, 'ok'
         return Diagnostic(self.diag_name, level, msg, self.hardware_id,
-                          {k: (str(v).lower() if isinstance(v, bool) else str(v)) for k, v in values.items()})
+                          diagnostic_strings(values))
 
     def close(self):
         """Stop the reader thread and release the bus (call before the node is destroyed)."""

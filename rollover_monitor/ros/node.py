@@ -11,7 +11,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from rollover_monitor import conversions, topics
-from rollover_monitor.monitor import DIAG_OK, DIAG_WARN, Diagnostic, Monitor
+from rollover_monitor.monitor import DIAG_OK, DIAG_WARN, Diagnostic, Monitor, diagnostic_strings
 from rollover_monitor.paths import default_tractor_file
 from rollover_monitor.recordings.schedule import OutputSchedule, tick_period_s
 from rollover_monitor.ros.blackbox_hook import BlackBoxHook
@@ -136,7 +136,7 @@ class RolloverMonitorNode(Node):
         elif self.blackbox.enabled and (not self.blackbox.available or self.blackbox.failing):
             level, msg = DIAG_WARN, 'black box enabled but not recording: ' + values.get('blackbox_last_error', '')
         return Diagnostic(f'{NODE_NAME}: node', level, msg, self.monitor.settings.hardware_id,
-                          {k: (str(v).lower() if isinstance(v, bool) else str(v)) for k, v in values.items()})
+                          diagnostic_strings(values))
 
     # ---------------------------------------------------------------- parameters
     def _on_parameter(self, name, value):
