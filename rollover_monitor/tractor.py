@@ -24,6 +24,7 @@ _PLANAR_KEYS = ('lower_wheel_edge', 'upper_wheel_edge', 'rops_impact', 'cm')
 _ROPS_KEYS = {'reference_mass', 'overall_width', 'impact_width', 'reversible_driver_position',
               'certified_side_energy', 'maximum_permissible_mass'}
 _IMPACT_KEYS = {'tyre_elasticity', 'rops_friction', 'ground_absorption'}
+_TOP_KEYS = _TOP_KEYS | {'axis3d'}   # optional 3D section (see "3D tipping axis data" below)
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,7 @@ class Tractor:
     rops: RopsData
     impact: ImpactCoefficients
     source: str = field(default='<memory>', compare=False)
+    axis3d: 'Axis3DData | None' = field(default=None, compare=False)
 
     @property
     def contact_points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -157,6 +159,135 @@ def _check_impact(imp: ImpactCoefficients, path):
         _fail(path, 'impact.rops_friction', f'must be non-negative, got {imp.rops_friction}')
 
 
+# ---------------------------------------------------------------- 3D tipping axis data
+# Optional section `axis3d:` (thesis Annex 1). Without it the planar model is used everywhere.
+# Body frame: REP-103 (x forward, y left, z up), origin on the ground below the centre of the
+# rear axle, tractor upright on flat ground. Points of the protective structure are given on
+# the LEFT side (y > 0); the tractor is taken as symmetric apart from the cm, so a roll to the
+# right uses their mirror image.
+
+_AXIS3D_NUMBERS = ('front_track', 'rear_track', 'front_tyre_width', 'rear_tyre_width',
+                   'front_wheel_radius', 'rear_wheel_radius')
+_AXIS3D_KEYS = set(_AXIS3D_NUMBERS) | {'cm', 'inertia_cm', 'rops_impact_front', 'rops_impact_rear',
+                                      'front_axle_pivot'}
+_PIVOT_KEYS = {'swing_angle_deg', 'pivot_height'}
+
+
+@dataclass(frozen=True)
+class Axis3DData:
+    """3D geometry and inertia of a tractor (REP-103 body frame, origin on the ground below the rear axle)."""
+
+    front_track: float            # m, V_F, wheel centre to wheel centre
+    rear_track: float             # m, V_R
+    front_tyre_width: float       # m, RR_F
+    rear_tyre_width: float        # m, RR_R
+    front_wheel_radius: float     # m, R_F
+    rear_wheel_radius: float      # m, R_R
+    wheelbase: float              # m, L (the top-level field)
+    cm: np.ndarray                # (x, y, z) m
+    inertia_cm: np.ndarray        # 3x3 kg m^2 about the cm, body axes
+    rops_impact_front: np.ndarray  # (x, y > 0, z) m, left side
+    rops_impact_rear: np.ndarray | None = None   # second impact point of a cab (None: one point)
+    pivot_swing_angle: float | None = None       # rad, D0: front axle swing from level to its stop
+    pivot_height: float | None = None            # m, H0: height of the front axle pivot above the ground
+
+    @property
+    def has_pivot(self) -> bool:
+        return self.pivot_swing_angle is not None
+
+
+def _vector3(data, key, path, prefix, optional=False):
+    name = prefix + key
+    if key not in data or data[key] is None:
+        if optional:
+            return None
+        _fail(path, name, 'missing')
+    value = data[key]
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        _fail(path, name, f'must be a list [x, y, z] in metres, got {value!r}')
+    out = []
+    for i, v in enumerate(value):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(_as_float(v)):
+            _fail(path, f'{name}[{i}]', f'must be a finite number, got {v!r}')
+        out.append(float(v))
+    return np.array(out)
+
+
+def _tensor(data, key, path, prefix):
+    name = prefix + key
+    if key not in data or data[key] is None:
+        _fail(path, name, 'missing')
+    rows = data[key]
+    if not isinstance(rows, (list, tuple)) or len(rows) != 3 or any(
+            not isinstance(r, (list, tuple)) or len(r) != 3 for r in rows):
+        _fail(path, name, 'must be a 3x3 list [[Ixx, Ixy, Ixz], [Iyx, Iyy, Iyz], [Izx, Izy, Izz]] in kg m^2')
+    for i, r in enumerate(rows):
+        for j, v in enumerate(r):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(_as_float(v)):
+                _fail(path, f'{name}[{i}][{j}]', f'must be a finite number, got {v!r}')
+    t = np.array(rows, dtype=float)
+    scale = float(np.max(np.abs(t))) or 1.0
+    if np.max(np.abs(t - t.T)) > 1e-9 * scale:
+        _fail(path, name, 'must be symmetric (Ixy = Iyx, Ixz = Izx, Iyz = Izy)')
+    principal = np.linalg.eigvalsh(t)
+    if principal[0] <= 0:
+        _fail(path, name, f'must be positive definite (principal moments {np.round(principal, 3).tolist()})')
+    if principal[0] + principal[1] < principal[2] * (1 - 1e-9):
+        _fail(path, name, 'principal moments break the triangle inequality (no rigid body has them)')
+    return t
+
+
+def axis3d_from_dict(data, path, wheelbase, cm_height) -> Axis3DData | None:
+    """Validate the optional `axis3d:` section; None when the file has none (planar model)."""
+    if data.get('axis3d') is None:
+        return None
+    a = _section(data, 'axis3d', path)
+    pre = 'axis3d.'
+    _unknown(a, _AXIS3D_KEYS, path, pre)
+    nums = {k: _number(a, k, path, pre) for k in _AXIS3D_NUMBERS}
+    cm = _vector3(a, 'cm', path, pre)
+    if not 0.0 < cm[0] < wheelbase:
+        _fail(path, pre + 'cm', f'x = {cm[0]} m must lie between the axles (0 .. wheelbase {wheelbase} m)')
+    half = min(nums['front_track'], nums['rear_track']) / 2
+    if abs(cm[1]) >= half:
+        _fail(path, pre + 'cm', f'y = {cm[1]} m lies outside the narrower track (|y| < {half} m)')
+    if abs(cm[2] - cm_height) > 0.05:
+        _fail(path, pre + 'cm', f'height {cm[2]:.3f} m disagrees with cm_height {cm_height:.3f} m')
+    inertia = _tensor(a, 'inertia_cm', path, pre)
+    top = 2 * max(nums['front_wheel_radius'], nums['rear_wheel_radius'])
+    points = {}
+    for key in ('rops_impact_front', 'rops_impact_rear'):
+        p = _vector3(a, key, path, pre, optional=key.endswith('rear'))
+        if p is None:
+            continue
+        w = (nums['rear_track'] + nums['rear_tyre_width']) / 2 if p[0] <= 0 else (
+            (nums['front_track'] + nums['front_tyre_width']) / 2)
+        if p[2] <= min(nums['front_wheel_radius'], nums['rear_wheel_radius']):
+            _fail(path, pre + key, f'height {p[2]} m must lie above the wheel centres')
+        if not 0.0 < p[1] <= max(w, (nums['rear_track'] + nums['rear_tyre_width']) / 2):
+            _fail(path, pre + key, f'y = {p[1]} m must be the left-side point, 0 < y <= the outer wheel face')
+        points[key] = p
+    if 'rops_impact_rear' in points and points['rops_impact_rear'][0] >= points['rops_impact_front'][0]:
+        _fail(path, pre + 'rops_impact_rear', 'must lie behind rops_impact_front (smaller x)')
+    swing = height = None
+    if a.get('front_axle_pivot') is not None:
+        piv = a['front_axle_pivot']
+        if not isinstance(piv, dict):
+            _fail(path, pre + 'front_axle_pivot', 'must be a mapping with swing_angle_deg and pivot_height')
+        _unknown(piv, _PIVOT_KEYS, path, pre + 'front_axle_pivot.')
+        d0 = _number(piv, 'swing_angle_deg', path, pre + 'front_axle_pivot.', allow_zero=True)
+        if d0 > 45.0:
+            _fail(path, pre + 'front_axle_pivot.swing_angle_deg', f'must be within [0, 45] deg, got {d0}')
+        height = _number(piv, 'pivot_height', path, pre + 'front_axle_pivot.')
+        if height >= top:
+            _fail(path, pre + 'front_axle_pivot.pivot_height', f'{height} m must lie below the wheel tops ({top} m)')
+        swing = math.radians(d0)
+    return Axis3DData(wheelbase=wheelbase, cm=cm, inertia_cm=inertia,
+                      rops_impact_front=points['rops_impact_front'],
+                      rops_impact_rear=points.get('rops_impact_rear'),
+                      pivot_swing_angle=swing, pivot_height=height, **nums)
+
+
 def tractor_from_dict(data, path='<memory>') -> Tractor:
     """Validate a parsed YAML mapping and build a `Tractor`."""
     if not isinstance(data, dict):
@@ -226,7 +357,8 @@ def tractor_from_dict(data, path='<memory>') -> Tractor:
     return Tractor(name=name, mass=mass, roll_inertia_cm=inertia, wheel_radius=wheel_radius, track=track,
                    wheelbase=wheelbase, cm_height=cm_height, cm_to_rear_axle=cm_rear,
                    lower_wheel_edge=p1, upper_wheel_edge=p2, rops_impact=p3, cm=cm,
-                   rops=rops_data, impact=imp, source=str(path))
+                   rops=rops_data, impact=imp, source=str(path),
+                   axis3d=axis3d_from_dict(data, path, wheelbase=wheelbase, cm_height=cm_height))
 
 
 def load_tractor(path) -> Tractor:
