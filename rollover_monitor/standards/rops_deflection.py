@@ -3,7 +3,7 @@
 What a test lab measures on a protective structure (or the thesis' cantilever beam): a force
 and a deflection sampled together. From them: the strain energy (eq. 3.1-3.2), the stiffness
 from a linear fit in the elastic range (k_F) and from the energy (k_U, U = k delta^2 / 2), the
-equivalent stiffness over the whole elasto-plastic loading (k_eq, eq. 3.5), the energy given
+equivalent stiffness of the whole elasto-plastic loading (k_eq = 2U/delta^2, eq. 3.5), the energy given
 back on unloading and the residual deflection. The impact relations of a mass dropped on a
 structure: potential energy, impact velocity (eq. 3.7), velocity loss factor Psi (eq. 3.8) and
 the maximum deflection of a linear spring (eq. 3.35). Pure numpy, SI units (m, N, J, kg).
@@ -67,6 +67,12 @@ def impact_max_deflection(velocity, mass, stiffness):
     return np.asarray(velocity, float) * np.sqrt(mass / stiffness)
 
 
+def equivalent_stiffness(energy, deflection):
+    """Eq. 3.5: k_eq = 2 U / delta^2 (N/m), the energy stiffness of the whole elasto-plastic loading,
+    U the strain energy absorbed up to the maximum deflection delta."""
+    return 2.0 * np.asarray(energy, float) / np.asarray(deflection, float) ** 2
+
+
 def fit_force_stiffness(deflection, force):
     """Eq. 3.4, F = k_F delta: least-squares slope through the origin (N/m)."""
     d = np.asarray(deflection, float)[:, None]
@@ -92,7 +98,7 @@ class DeflectionAnalysis:
     elastic_limit: float          # deflection up to which F stays within the tolerance of k_F delta
     k_force: float                # k_F, linear fit in the elastic range
     k_energy: float               # k_U, from U = k delta^2 / 2 in the elastic range
-    k_equivalent: float           # k_eq, from U = k delta^2 / 2 over the whole loading
+    k_equivalent: float           # k_eq = 2 U / delta_max^2 over the whole loading (eq. 3.5)
     loading_energy: float         # U up to the maximum deflection (eq. 3.2)
     loading_energy_trapezoid: float  # the same by the trapezoidal rule (a check on the sampling)
     elastic_energy: float         # energy given back on unloading (0 without unloading data)
@@ -112,8 +118,9 @@ def analyse(deflection, force, elastic_tolerance: float = 0.02, elastic_limit: f
     The loading branch runs from the first sample to the maximum deflection; what follows is the
     unloading branch. The elastic range is taken up to `elastic_limit` (m) if given, else found
     from the data: k_F is first fitted where the force is below half its maximum, and the
-    elastic range ends at the first sample whose force falls short of k_F delta by more than
-    `elastic_tolerance`; k_F and k_U are then fitted on that range.
+    elastic range ends before the first sample whose force falls short of k_F delta by more than
+    `elastic_tolerance`, at the last sample still within a tenth of it; k_F and k_U are then
+    fitted on that range.
     """
     d = np.asarray(deflection, float)
     f = np.asarray(force, float)
@@ -141,9 +148,12 @@ def analyse(deflection, force, elastic_tolerance: float = 0.02, elastic_limit: f
         if np.count_nonzero(low) < 2:
             raise DeflectionDataError('fewer than 2 samples below half the maximum force: cannot find the elastic range')
         k0 = fit_force_stiffness(dl[low], fl[low])
-        short = (fl < (1.0 - elastic_tolerance) * k0 * dl) & (dl > 0) & (fl > 0.5 * fmax)
-        end = int(np.argmax(short)) - 1 if np.any(short) else imax
-        limit = float(dl[max(end, 1)])
+        shortfall = np.where(dl > 0, 1.0 - fl / np.maximum(k0 * dl, 1e-300), 0.0)
+        short = (shortfall > elastic_tolerance) & (fl > 0.5 * fmax)
+        end = int(np.argmax(short)) if np.any(short) else imax + 1
+        # back from the first clear departure to the last sample still on the line (a tenth of the tolerance)
+        on_line = np.flatnonzero(shortfall[:end] <= 0.1 * elastic_tolerance)
+        limit = float(dl[on_line[-1]]) if on_line.size else float(dl[max(end - 1, 1)])
     else:
         limit = float(elastic_limit)
         if not 0.0 < limit <= dl[-1]:
@@ -153,8 +163,8 @@ def analyse(deflection, force, elastic_tolerance: float = 0.02, elastic_limit: f
         raise DeflectionDataError('fewer than 2 samples in the elastic range')
     k_f = fit_force_stiffness(dl[el], fl[el])
     k_u = fit_energy_stiffness(dl[el], u_load[el])
-    k_eq = fit_energy_stiffness(dl, u_load)
     loading = float(u_load[-1])
+    k_eq = float(equivalent_stiffness(loading, dl[-1]))
     trap = float(np.trapezoid(fl, dl))
     unloaded = imax < len(d) - 1
     elastic = float(u_load[-1] - u[-1]) if unloaded else 0.0
@@ -204,3 +214,20 @@ def drop_impact(mass, height, stiffness, velocity_actual=None, g=G) -> DropImpac
                       kinetic_theoretical=float(kinetic_energy(mass, vt)),
                       kinetic_actual=None if va is None else float(kinetic_energy(mass, va)),
                       stiffness=float(stiffness), max_deflection=float(impact_max_deflection(v, mass, stiffness)))
+
+
+def elastic_plastic_record(stiffness, yield_deflection, max_deflection, step):
+    """A synthetic loading-unloading record of an elastic-perfectly-plastic structure (m, N):
+    F = k delta up to the yield deflection, constant to the maximum deflection, then elastic
+    unloading with the same k down to zero force. For examples and tests, not a measurement."""
+    if not 0 < yield_deflection < max_deflection or step <= 0 or stiffness <= 0:
+        raise DeflectionDataError('need 0 < yield deflection < maximum deflection, step > 0, stiffness > 0')
+    fy = stiffness * yield_deflection
+    n = int(round(max_deflection / step))
+    up = np.linspace(0.0, max_deflection, n + 1)
+    residual = max_deflection - fy / stiffness
+    m = max(int(round((max_deflection - residual) / step)), 1)
+    down = np.linspace(max_deflection, residual, m + 1)[1:]
+    d = np.concatenate([up, down])
+    f = np.concatenate([np.minimum(stiffness * up, fy), fy - stiffness * (max_deflection - down)])
+    return d, np.maximum(f, 0.0)
