@@ -186,7 +186,9 @@ class Monitor:
             risk = self.risk.assess(stamp, 0.0, 0.0, 0.0, 0.0, fault=True, fault_reason=fault)
         else:
             rate = est.roll_angle_rate if math.isfinite(est.roll_angle_rate) else est.roll_rate
-            risk = self.risk.assess(stamp, est.roll, rate, est.speed, est.yaw_rate)
+            pitch = est.pitch if math.isfinite(est.pitch) else 0.0
+            pitch_rate = est.pitch_rate if math.isfinite(est.pitch_rate) else 0.0
+            risk = self.risk.assess(stamp, est.roll, rate, est.speed, est.yaw_rate, pitch=pitch, pitch_rate=pitch_rate)
         if old is not None and risk.level != old:
             self.level_changes.append((stamp, old, risk.level))
             events.append(f'level {old.name} -> {risk.level.name}')

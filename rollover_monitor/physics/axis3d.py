@@ -310,9 +310,13 @@ class PlanarSection:
     def model(self, case: str = 'mixed'):
         """The Table 6.2 model case on the section, with eq. 2.52 at both axis changes."""
         from rollover_monitor.physics.model import RolloverModel
-        m = RolloverModel.preset(self.tractor, case)
-        return m.with_laws(AxisChange(m.wheel_impact, self.cos_gamma_wheel),
-                           AxisChange(m.rops_impact, self.cos_gamma_rops))
+        return self.wrap(RolloverModel.preset(self.tractor, case))
+
+    def wrap(self, model):
+        """A model's impact laws and effects on the section tractor, with eq. 2.52 at both axis changes."""
+        return replace(model, tractor=self.tractor,
+                       wheel_impact=AxisChange(model.wheel_impact, self.cos_gamma_wheel),
+                       rops_impact=AxisChange(model.rops_impact, self.cos_gamma_rops))
 
 
 def planar_section(tractor, side: str = 'right') -> PlanarSection:

@@ -8,7 +8,8 @@ from dataclasses import dataclass, field
 from rollover_monitor.physics.model import RolloverModel
 from rollover_monitor.risk.levels import Level, LevelMachine, Thresholds
 from rollover_monitor.risk.rops_table import RopsEnergyTable
-from rollover_monitor.risk.stability import G, TipGeometry, effective_tilt
+from rollover_monitor.physics.axis3d import SIDES, planar_section
+from rollover_monitor.risk.stability import G, TipGeometry, TipGeometry3D, effective_tilt
 from rollover_monitor.standards.oecd_code6 import rops_rating
 
 
@@ -49,6 +50,15 @@ class RiskAssessor:
         self.geo = TipGeometry(tractor)
         self.model = model or RolloverModel.preset(tractor, 'mixed')
         self.table = RopsEnergyTable(self.model)
+        self.geo3d = self.tables3d = None
+        if tractor.axis3d is not None:
+            # 3D tipping axis: margins about the axis, E_ROPS from the planar section normal to it
+            self.geo3d = TipGeometry3D(tractor)
+            self.tables3d = {}
+            for side in SIDES:
+                sec = planar_section(tractor, side)
+                self.tables3d[side] = (RopsEnergyTable(sec.wrap(self.model)), sec.tractor.static_tip_angle)
+        self.tip_angle = self.geo3d.tip_angle if self.geo3d is not None else self.geo.tip_angle
         self.rating = rops_rating(tractor)
         self.levels = LevelMachine(thresholds or Thresholds())
         self.advice = advice or SpeedAdvice()
@@ -57,23 +67,32 @@ class RiskAssessor:
         self.levels.reset()
 
     def assess(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
-               fault: bool = False, fault_reason: str = '') -> RiskFigures:
+               fault: bool = False, fault_reason: str = '', pitch: float = 0.0, pitch_rate: float = 0.0) -> RiskFigures:
+        """Risk figures of one estimate. Pitch and pitch rate count with a 3D tipping axis only."""
         if fault:
             level = self.levels.update(stamp_ns, math.nan, math.nan, math.nan, math.nan, True)
             stop = self.advice.stop_on_fault
             return RiskFigures(stamp_ns, '', math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, False,
                                level, 0.0 if stop else self.advice.warning_speed, stop, [fault_reason or 'sensor fault'])
-        phi_eff, g_eff = effective_tilt(roll, speed, yaw_rate)
-        sign = 1.0 if phi_eff >= 0 else -1.0
-        tilt = abs(phi_eff)
-        rate = sign * roll_rate                      # positive: tipping further
-        margin = self.geo.tip_angle - tilt
-        barrier = self.geo.barrier(tilt, g_eff)
-        kinetic = self.geo.kinetic(rate)
+        if self.geo3d is not None:
+            st = self.geo3d.state(roll, pitch, speed, yaw_rate, roll_rate, pitch_rate)
+            geo, tilt, g_eff, rate = st.geo, st.tilt, st.g, st.rate
+            sign = 1.0 if st.side == 'right' else -1.0
+            table, section_tip = self.tables3d[st.side]
+            slope = RopsEnergyTable.slope_of(st.section_tilt, section_tip)
+        else:
+            phi_eff, g_eff = effective_tilt(roll, speed, yaw_rate)
+            sign = 1.0 if phi_eff >= 0 else -1.0
+            tilt = abs(phi_eff)
+            rate = sign * roll_rate                      # positive: tipping further
+            geo, table = self.geo, self.table
+            slope = RopsEnergyTable.slope_of(roll, self.geo.tip_angle)
+        margin = geo.tip_angle - tilt
+        barrier = geo.barrier(tilt, g_eff)
+        kinetic = geo.kinetic(rate)
         energy_margin = barrier - kinetic
-        ttr = self.geo.time_to_tip(tilt, rate, g_eff)
-        slope = RopsEnergyTable.slope_of(roll, self.geo.tip_angle)
-        e_rops, continuous = self.table.lookup(slope, max(kinetic - barrier, 0.0))
+        ttr = geo.time_to_tip(tilt, rate, g_eff)
+        e_rops, continuous = table.lookup(slope, max(kinetic - barrier, 0.0))
         ratio = e_rops / self.rating
         level = self.levels.update(stamp_ns, math.degrees(margin), ttr, energy_margin, ratio, False)
         reasons = self._reasons(math.degrees(margin), ttr, energy_margin, ratio)
@@ -104,7 +123,7 @@ class RiskAssessor:
         elif level == Level.CAUTION:
             vmax = a.max_speed * a.caution_factor
         # Keep the turn's centrifugal tilt within the reserve: g sin(roll) + v r <= g cos(roll) tan(allowed).
-        allowed = self.geo.tip_angle - math.radians(a.turn_reserve_deg)
+        allowed = self.tip_angle - math.radians(a.turn_reserve_deg)
         if abs(yaw_rate) > 1e-3 and allowed > 0:
             # A left turn (yaw rate > 0) pushes towards the right (positive roll) side.
             for side in (1.0, -1.0):

@@ -70,7 +70,7 @@ class RolloverMonitorNode(Node):
         self._tick_timer = self.create_timer(self.tick_period_s, self._on_tick)
         self.get_logger().info(
             f'rollover monitor up: tractor "{tractor.name}", '
-            f'tip angle {math.degrees(self.monitor.risk.geo.tip_angle):.1f} deg, '
+            f'tip angle {math.degrees(self.monitor.risk.tip_angle):.1f} deg, '
             f'CAN {self.can.description if self.can else "from /can/* topics"}, tick {self.tick_period_s * 1e3:.0f} ms')
 
     # ---------------------------------------------------------------- inputs
