@@ -17,7 +17,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     from rollover_monitor.commands import physics, recordings
-    from rollover_monitor.commands import rops
+    from rollover_monitor.commands import axis3d, rops
     parser = _Parser(prog='rollover-monitor',
                      description='Lateral-rollover physics, OECD Code 6 checks and recording replay for tractors.')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', parser_class=_Parser)
@@ -25,6 +25,7 @@ def build_parser() -> argparse.ArgumentParser:
     physics.register(sub)
     recordings.register(sub)
     rops.register(sub)
+    axis3d.register(sub)
     return parser
 
 

@@ -284,3 +284,29 @@ def test_axis3d_must_be_a_mapping():
     with pytest.raises(TractorFileError) as exc:
         _tractor(data)
     assert exc.value.field == 'axis3d'
+
+
+# ---------------------------------------------------------------- commands
+def test_axis3d_command_and_oecd_use_the_3d_axis(tmp_path, capsys):
+    import json
+
+    from rollover_monitor.cli import main
+    assert main(['axis3d', '--tractor', str(CAB), '--out', str(tmp_path)]) == 0
+    rep = json.loads((tmp_path / 'axis3d.json').read_text())
+    right = rep['sides']['right']
+    assert right['static_tip_angle_deg'] < right['static_tip_angle_rigid_axle_deg']
+    sweep = rep['track_difference_sweep']
+    assert sweep['track_difference_m'][0] == 0.0
+    assert (tmp_path / 'track_difference.png').read_bytes()[:4] == b'\x89PNG'
+    capsys.readouterr()
+    assert main(['oecd', '--tractor', str(CAB), '--json']) == 0
+    checks = {c['check']: c for c in json.loads(capsys.readouterr().out)['checks']}
+    assert '3D tipping axis, pivoting front axle' in checks['lateral stability']['detail']
+    assert f'{right["static_tip_angle_deg"]:.1f} deg' in checks['lateral stability']['detail']
+
+
+def test_axis3d_command_refuses_a_planar_file(capsys):
+    from rollover_monitor.cli import main
+    assert main(['axis3d', '--tractor', str(ROOT / 'config' / 'thesis_tractor.yaml')]) == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and 'no axis3d section' in err

@@ -137,7 +137,8 @@ def cmd_oecd(args) -> int:
     from rollover_monitor.physics.chain import energy_chain
     from rollover_monitor.standards.oecd_code6 import NON_CONTINUOUS_SLOPE, code6_report
     tractor = tractor_from(args)
-    rolling = {case: energy_chain(RolloverModel.preset(tractor, case), NON_CONTINUOUS_SLOPE) for case in CASES}
+    from rollover_monitor.physics.axis3d import model_on_slope
+    rolling = {case: energy_chain(*model_on_slope(tractor, case, NON_CONTINUOUS_SLOPE)) for case in CASES}
     rep = code6_report(tractor, rolling)
     if args.json:
         print(json.dumps({'tractor': tractor.name,

@@ -357,3 +357,15 @@ def planar_section(tractor, side: str = 'right') -> PlanarSection:
                      cm_height=float(cm[1]), wheel_radius=float(p2[1]) / 2, axis3d=None,
                      name=f'{tractor.name} (section normal to the {side} tipping axis)')
     return PlanarSection(planar, side, ax, name, theta, after, cos_between(n1, n2), cos_e)
+
+
+def model_on_slope(tractor, case: str, slope):
+    """(model, slope) for the planar energy chain of a tractor standing across a slope: the planar
+    preset for a planar tractor file; with `axis3d:` data, the section of the side that tips first
+    and the slope seen by its axis 1 (eq. 2.53)."""
+    from rollover_monitor.physics.model import RolloverModel
+    if tractor.axis3d is None:
+        return RolloverModel.preset(tractor, case), slope
+    side = min(SIDES, key=lambda s: SideAxes(tractor, s).static_tip_angle())
+    sec = planar_section(tractor, side)
+    return sec.model(case), slope_seen_by_axis(slope, sec.axes.f1)

@@ -106,7 +106,7 @@ def code6_report(tractor, rolling=None) -> Code6Report:
     ]
     if r.certified_side_energy is not None:
         rows.append(('certified side energy', r.certified_side_energy, 'J', 'tractor file'))
-    tip = math.degrees(tractor.static_tip_angle)
+    tip, how = lateral_tip_angle(tractor)
     checks = [
         ('narrow-track tractor', is_narrow_track(tractor.track, tractor.mass),
          f'track {tractor.track * 1000:.0f} mm (< 1150), mass {tractor.mass:.0f} kg (400..3500)'),
@@ -114,7 +114,7 @@ def code6_report(tractor, rolling=None) -> Code6Report:
          'maximum permissible mass unknown' if r.maximum_permissible_mass is None
          else f'{r.maximum_permissible_mass / M:.3f} (<= 1.75)'),
         ('lateral stability', tip >= LATERAL_STABILITY_MIN_DEG,
-         f'static tipping angle {tip:.1f} deg (>= 38 deg; planar model, cm over the lower wheel edge)'),
+         f'static tipping angle {tip:.1f} deg (>= 38 deg; {how})'),
     ]
     for case, res in (rolling or {}).items():
         cont = bool(np.asarray(res.continuous))
@@ -123,6 +123,19 @@ def code6_report(tractor, rolling=None) -> Code6Report:
                        f'{"continuous" if cont else "stops on the ROPS"}; E_ROPS {float(res.e_rops):.0f} J, '
                        f'kinetic energy after the ROPS impact {float(res.ke_after_rops):.0f} J'))
     return Code6Report(rows=rows, checks=checks)
+
+
+def lateral_tip_angle(tractor) -> tuple[float, str]:
+    """Static tipping angle (deg) of the Lateral Stability Test and how it was found: the 3D tipping
+    axis (pivoting front axle included) when the tractor file has `axis3d:` data, else the planar model."""
+    if tractor.axis3d is None:
+        return math.degrees(tractor.static_tip_angle), 'planar model, cm over the lower wheel edge'
+    from rollover_monitor.physics.axis3d import SIDES, SideAxes
+    tip = min(SideAxes(tractor, side).static_tip_angle() for side in SIDES)
+    a = tractor.axis3d
+    pivot = (f', pivoting front axle D0 = {math.degrees(a.pivot_swing_angle):g} deg, H0 = {a.pivot_height:g} m'
+             if a.has_pivot else '')
+    return math.degrees(tip), f'3D tipping axis{pivot}'
 
 
 def rops_rating(tractor) -> float:
