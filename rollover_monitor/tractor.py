@@ -255,17 +255,16 @@ def axis3d_from_dict(data, path, wheelbase, cm_height) -> Axis3DData | None:
         _fail(path, pre + 'cm', f'height {cm[2]:.3f} m disagrees with cm_height {cm_height:.3f} m')
     inertia = _tensor(a, 'inertia_cm', path, pre)
     top = 2 * max(nums['front_wheel_radius'], nums['rear_wheel_radius'])
+    outer = max(nums['rear_track'] + nums['rear_tyre_width'], nums['front_track'] + nums['front_tyre_width']) / 2
     points = {}
     for key in ('rops_impact_front', 'rops_impact_rear'):
         p = _vector3(a, key, path, pre, optional=key.endswith('rear'))
         if p is None:
             continue
-        w = (nums['rear_track'] + nums['rear_tyre_width']) / 2 if p[0] <= 0 else (
-            (nums['front_track'] + nums['front_tyre_width']) / 2)
         if p[2] <= min(nums['front_wheel_radius'], nums['rear_wheel_radius']):
             _fail(path, pre + key, f'height {p[2]} m must lie above the wheel centres')
-        if not 0.0 < p[1] <= max(w, (nums['rear_track'] + nums['rear_tyre_width']) / 2):
-            _fail(path, pre + key, f'y = {p[1]} m must be the left-side point, 0 < y <= the outer wheel face')
+        if not 0.0 < p[1] <= outer:
+            _fail(path, pre + key, f'y = {p[1]} m must be the left-side point, 0 < y <= the outer wheel face ({outer} m)')
         points[key] = p
     if 'rops_impact_rear' in points and points['rops_impact_rear'][0] >= points['rops_impact_front'][0]:
         _fail(path, pre + 'rops_impact_rear', 'must lie behind rops_impact_front (smaller x)')

@@ -310,3 +310,18 @@ def test_axis3d_command_refuses_a_planar_file(capsys):
     assert main(['axis3d', '--tractor', str(ROOT / 'config' / 'thesis_tractor.yaml')]) == 2
     err = capsys.readouterr().err
     assert err.count('\n') == 1 and 'no axis3d section' in err
+
+
+def test_upper_axis_height_eq_2_41_matches_the_tangent_points():
+    from rollover_monitor.physics.axis3d import upper_axis_height
+    t = load_tractor(CAB)
+    ax = SideAxes(t, 'right')
+    a = t.axis3d
+    for x in (0.3, 0.95, 2.0):
+        s = (x - ax.rear_top[0]) / (ax.front_top[0] - ax.rear_top[0])
+        z_line = ax.rear_top[2] + s * (ax.front_top[2] - ax.rear_top[2])
+        assert upper_axis_height(x, a.rear_wheel_radius, a.front_wheel_radius, a.wheelbase) == pytest.approx(z_line)
+    # the tangent touches both wheels: each tangent point lies on its wheel circle
+    assert math.hypot(ax.rear_top[0], ax.rear_top[2] - a.rear_wheel_radius) == pytest.approx(a.rear_wheel_radius)
+    assert math.hypot(ax.front_top[0] - a.wheelbase, ax.front_top[2] - a.front_wheel_radius) == pytest.approx(
+        a.front_wheel_radius)
