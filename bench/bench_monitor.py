@@ -6,7 +6,7 @@ left turn at 3 m/s and seeded noise, CAN speed every 10th sample (timed separate
 is timed with time.perf_counter_ns; p50 / p99 / max in microseconds; one core, one process.
 Target: core p99 < 1 ms (1000 µs).
 
-    .venv/bin/python bench/bench_monitor.py [--samples 20000]
+    .venv/bin/python bench/bench_monitor.py [--samples 20000] [--tractor config/standard_tractor_cab.yaml]
 """
 from __future__ import annotations
 
@@ -101,7 +101,7 @@ def bench_risk(tractor, settings, ests):
             continue
         rate = e.roll_angle_rate if math.isfinite(e.roll_angle_rate) else e.roll_rate
         a = pc()
-        ra.assess(e.stamp_ns, e.roll, rate, e.speed, e.yaw_rate)
+        ra.assess(e.stamp_ns, e.roll, rate, e.speed, e.yaw_rate, pitch=e.pitch, pitch_rate=e.pitch_rate)
         t.append(pc() - a)
     return t
 
@@ -132,9 +132,11 @@ def bench_shell(mon, outs):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--samples', type=int, default=20000)
+    ap.add_argument('--tractor', default=None, help='tractor file (default: the thesis tractor; a file with '
+                                                    'axis3d data times the 3D tipping axis)')
     args = ap.parse_args(argv)
     n = max(args.samples, 1000)
-    tractor = load_tractor(default_tractor_file())
+    tractor = load_tractor(args.tractor or default_tractor_file())
     settings = build_settings(defaults())
     imu, speed = synth(n)
     # warm-up (imports, caches), not timed

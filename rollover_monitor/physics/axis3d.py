@@ -154,9 +154,10 @@ def tip_angle_about(axis: Axis, cm, azimuth) -> float:
 def tilt_about(axis: Axis, up) -> float:
     """Tilt (rad) of the body towards the side seen by `axis`: the angle from the body's z axis to
     the (effective) up vector `up` (body frame), both projected on the plane normal to the axis."""
-    n = axis.direction
-    u, z = _perp(np.asarray(up, float), n), _perp(_Z, n)
-    return math.atan2(float(n @ np.cross(u, z)), float(u @ z))
+    nx, ny, nz = axis.direction
+    ux, uy, uz = up
+    # n . (u x z) and (u - (u.n) n) . (z - (z.n) n), z = (0, 0, 1), in plain floats (called per update)
+    return math.atan2(nx * uy - ny * ux, uz - (ux * nx + uy * ny + uz * nz) * nz)
 
 
 # ---------------------------------------------------------------- the axes of one side
