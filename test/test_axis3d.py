@@ -325,3 +325,13 @@ def test_upper_axis_height_eq_2_41_matches_the_tangent_points():
     assert math.hypot(ax.rear_top[0], ax.rear_top[2] - a.rear_wheel_radius) == pytest.approx(a.rear_wheel_radius)
     assert math.hypot(ax.front_top[0] - a.wheelbase, ax.front_top[2] - a.front_wheel_radius) == pytest.approx(
         a.front_wheel_radius)
+
+
+def test_impact_point_beyond_the_wheel_faces_is_refused():
+    from rollover_monitor.errors import ModelError
+    data = _data(CAB)
+    data['axis3d']['rops_impact_front'] = [0.7, 1.15, 2.72]     # outside the front wheel face (1.07 m)
+    t = _tractor(data)
+    assert SideAxes(t, 'right').impact_angles()['front'][0] < 0
+    with pytest.raises(ModelError, match='rops_impact_front lies outside'):
+        planar_section(t, 'right')

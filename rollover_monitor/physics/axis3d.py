@@ -29,6 +29,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from rollover_monitor.errors import ModelError
+
 SIDES = ('right', 'left')
 _Z = np.array([0.0, 0.0, 1.0])
 
@@ -249,13 +251,14 @@ class SideAxes:
     # -------------------------------------------------------- cab impact
     def impact_angles(self) -> dict:
         """Eq. 2.55-2.62 in vector form: for each impact point, the rotation (rad) about axis 2 from
-        the wheel-face contact until it touches the ground, and its distance from axis 2."""
+        the wheel-face contact until it touches the ground (negative: it sticks out beyond the wheel
+        faces), and its distance from axis 2."""
         ground = -_unit(self.upper.arm(self.lower.foot(self.cm)))   # along the ground, beyond axis 2
         out = {}
         for name, p in self.impact_points.items():
             arm = self.upper.arm(p)
             theta = math.atan2(float(self.upper.direction @ np.cross(arm, ground)), float(arm @ ground))
-            out[name] = (abs(theta), float(np.linalg.norm(arm)))
+            out[name] = (theta, float(np.linalg.norm(arm)))
         return out
 
     def first_impact(self) -> tuple[str, np.ndarray, float]:
@@ -346,6 +349,9 @@ def planar_section(tractor, side: str = 'right') -> PlanarSection:
     t = float((ax.cm - ax.upper.point) @ n1) / float(n2 @ n1)
     p2 = coords(ax.upper.point + t * n2)
     name, point, theta = ax.first_impact()
+    if theta <= 0:
+        raise ModelError(f'{tractor.source}: axis3d.rops_impact_{name} lies outside the plane of the wheel faces '
+                         f'on the {side} side: the protective structure would touch before the wheels')
     rho = float(np.linalg.norm(ax.upper.arm(point)))
     g = p2 / np.linalg.norm(p2)                                   # wheel-face plane, P1 -> P2 direction
     toward_in = np.array([g[0] * math.cos(theta) + g[1] * math.sin(theta),
