@@ -335,3 +335,17 @@ def test_impact_point_beyond_the_wheel_faces_is_refused():
     assert SideAxes(t, 'right').impact_angles()['front'][0] < 0
     with pytest.raises(ModelError, match='rops_impact_front lies outside'):
         planar_section(t, 'right')
+
+
+def test_simulate_on_the_cab_section_closes_the_ledger(tmp_path, capsys):
+    import json
+
+    from rollover_monitor.cli import main
+    assert main(['simulate', '--tractor', str(CAB), '--out', str(tmp_path)]) == 0
+    assert '3D tipping axis' in capsys.readouterr().out
+    summary = json.loads((tmp_path / 'summary.json').read_text())
+    assert summary['max_ledger_residual'] < 1e-9
+    assert summary['losses_J']['axis_change'] > 0            # eq. 2.52 removed energy at the axis changes
+    sec = planar_section(load_tractor(CAB), 'right')
+    res = energy_chain(sec.model('mixed'), slope_seen_by_axis(SLOPE, sec.axes.f1), omega0=0.01)  # simulate's default
+    assert summary['e_rops_J'] == pytest.approx(float(res.e_rops), rel=1e-6)   # time domain = closed form

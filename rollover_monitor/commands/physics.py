@@ -88,7 +88,14 @@ def cmd_simulate(args) -> int:
     from rollover_monitor.plots.simulation import plot_simulation
     tractor = tractor_from(args)
     model = _model(args, tractor)
-    traj = simulate(model, math.radians(args.slope), omega0=args.omega0, dt=args.dt)
+    slope = math.radians(args.slope)
+    if tractor.axis3d is not None:
+        from rollover_monitor.physics.axis3d import section_on_slope
+        model, slope, sec = section_on_slope(model, slope)
+        tractor = sec.tractor
+        print(f'3D tipping axis: planar section normal to the {sec.side} axis 1, slope seen by it '
+              f'{math.degrees(slope):.2f} deg (eq. 2.53), first ROPS impact: {sec.impact} point')
+    traj = simulate(model, slope, omega0=args.omega0, dt=args.dt)
     out = out_dir(args.out)
     traj.write_csv(out / 'simulation.csv')
     plot_simulation(traj, out / 'simulation.png')

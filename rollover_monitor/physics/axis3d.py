@@ -287,7 +287,10 @@ class AxisChange:
 
     inner: object
     cos_gamma: float
-    name: str = 'axis change'
+
+    @property
+    def name(self) -> str:
+        return f'{self.inner.name} + axis change'
 
     def apply(self, ctx):
         out = self.inner.apply(ctx)
@@ -368,11 +371,18 @@ def planar_section(tractor, side: str = 'right') -> PlanarSection:
 
 def model_on_slope(tractor, case: str, slope):
     """(model, slope) for the planar energy chain of a tractor standing across a slope: the planar
-    preset for a planar tractor file; with `axis3d:` data, the section of the side that tips first
-    and the slope seen by its axis 1 (eq. 2.53)."""
+    preset for a planar tractor file; with `axis3d:` data, see `section_on_slope`."""
     from rollover_monitor.physics.model import RolloverModel
+    model = RolloverModel.preset(tractor, case)
     if tractor.axis3d is None:
-        return RolloverModel.preset(tractor, case), slope
+        return model, slope
+    return section_on_slope(model, slope)[:2]
+
+
+def section_on_slope(model, slope):
+    """(section model, slope seen by axis 1 (eq. 2.53), PlanarSection) of a model whose tractor has
+    `axis3d:` data: the planar section of the side that tips first, with the model's laws and eq. 2.52."""
+    tractor = model.tractor
     side = min(SIDES, key=lambda s: SideAxes(tractor, s).static_tip_angle())
     sec = planar_section(tractor, side)
-    return sec.model(case), slope_seen_by_axis(slope, sec.axes.f1)
+    return sec.wrap(model), slope_seen_by_axis(slope, sec.axes.f1), sec

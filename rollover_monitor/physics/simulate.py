@@ -189,6 +189,7 @@ def simulate(model, slope: float, phi0: float | None = None, omega0: float = 0.0
             outcome = 'stopped on the wheel face' if k == 0 else 'non-continuous rolling'
             break
     arr = lambda i: np.array([r[i] for r in rows], dtype=float)  # noqa: E731
+    names += [n for n in losses if n not in names]      # ledger entries a law adds (e.g. axis_change)
     loss_series = {n: np.array([r[6].get(n, 0.0) for r in rows]) for n in names}
     e_rops = float(loss_series['rops'][-1])
     return Trajectory(slope=float(slope), t=arr(0), phi=arr(1), omega=arr(2), ke=arr(3), pe=arr(4),
