@@ -1,5 +1,4 @@
 """The monitor with a 3D tipping axis: fed IMU and CAN samples, the real Monitor pipeline."""
-import copy
 import math
 from pathlib import Path
 
