@@ -10,14 +10,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 from imu import ImuSpec
-from upset_model import Contact, Physics, Soil
+from upset_model import Contact, Physics, Soil, Tyre
 
 SEED = 20260712
 
 # Effect parameters (true values in the engine; the tool is told none of them).
-TYRE_SOLREF = (0.010, 0.05)       # wheel-face contact P2: 10 ms time constant, damping ratio 0.05
+TYRE = Tyre(stiffness=5e4, damping=55.106, bulge=0.03)   # elastic sidewall, damping tuned: 890 J
 ROPS_FRICTION = 0.40              # Coulomb friction ROPS-ground
-SOIL = Soil(mass=40.0, stiffness=4.0e5, damping=2.0e4)
+SOIL = Soil(mass=100.0, stiffness=4.0e5, damping=2.0e4)
 ROPS_SPRING_SOLREF = (0.010, 0.10)
 INITIAL_ROLL_RATE = 0.40          # rad/s towards the downhill side at the release
 SLOPE_TRUE = 15.0                 # deg (the tool is told 12)
@@ -25,9 +25,8 @@ CM_RAISE = 0.08                   # m above the tractor file's cm height
 GYRO_BIAS = (0.03, 0.004, -0.003)  # rad/s
 
 # Tuned by tune.py: thesis test (890 J tyres, 1095 J ROPS) and the compensating pair.
-THESIS_TYRE_SOLREF = (0.010, 0.05)
-THESIS_ROPS_FRICTION = 0.56
-COMPENSATING_SOIL = Soil(mass=150.0, stiffness=4.0e5, damping=2.0e4)
+THESIS_ROPS_FRICTION = 0.72871
+COMPENSATING_SOIL = Soil(mass=370.111, stiffness=4.0e5, damping=2.0e4)
 
 
 @dataclass(frozen=True)
@@ -42,8 +41,8 @@ class Case:
     note: str = ''
 
 
-def _tyre(p: Physics, solref=TYRE_SOLREF) -> Physics:
-    return replace(p, p2=Contact(solref=solref))
+def _tyre(p: Physics, tyre=TYRE) -> Physics:
+    return replace(p, tyre=tyre)
 
 
 def _sliding(p: Physics, mu=ROPS_FRICTION) -> Physics:
@@ -59,8 +58,9 @@ def _soil_params(soil: Soil) -> dict:
             'soil_damping_N_s_m': soil.damping}
 
 
-def _tyre_params(solref) -> dict:
-    return {'tyre_contact_time_constant_s': solref[0], 'tyre_contact_damping_ratio': solref[1]}
+def _tyre_params(tyre: Tyre) -> dict:
+    return {'tyre_sidewall_bulge_m': tyre.bulge, 'tyre_contact_stiffness_1_s2': tyre.stiffness,
+            'tyre_contact_damping_1_s': tyre.damping}
 
 
 def cases() -> list[Case]:
@@ -69,7 +69,7 @@ def cases() -> list[Case]:
     return [
         Case('null', (), base, 500, note='no effect, no bias: noise and saturation only'),
         Case('tyre_elasticity', ('tyre_elasticity',), _tyre(right), 200, 1765432100.0,
-             params=_tyre_params(TYRE_SOLREF)),
+             params=_tyre_params(TYRE)),
         Case('rops_sliding', ('rops_sliding',), _sliding(base), 1000,
              params={'rops_friction': ROPS_FRICTION}),
         Case('ground_absorption', ('ground_absorption',), _soil(right), 500, 12.5,
@@ -88,11 +88,11 @@ def cases() -> list[Case]:
              params={'gyro_bias_rad_s': list(GYRO_BIAS)}),
         Case('compensating', ('tyre_elasticity', 'ground_absorption'),
              _soil(_tyre(right), COMPENSATING_SOIL), 200, 50.0,
-             params={**_tyre_params(TYRE_SOLREF), **_soil_params(COMPENSATING_SOIL)},
+             params={**_tyre_params(TYRE), **_soil_params(COMPENSATING_SOIL)},
              note='elastic tyres raise the ROPS energy, soft soil lowers it: the total matches null'),
         Case('thesis', ('tyre_elasticity', 'rops_sliding'),
-             _sliding(_tyre(base, THESIS_TYRE_SOLREF), THESIS_ROPS_FRICTION), 1000,
-             params={**_tyre_params(THESIS_TYRE_SOLREF), 'rops_friction': THESIS_ROPS_FRICTION},
+             _sliding(_tyre(base), THESIS_ROPS_FRICTION), 1000,
+             params={**_tyre_params(TYRE), 'rops_friction': THESIS_ROPS_FRICTION},
              note='tuned to the upset test: 890 J into the tyres, 1095 J at the ROPS'),
     ]
 

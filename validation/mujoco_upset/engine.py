@@ -11,8 +11,7 @@ energy at the release (`ledger_residual_J`).
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -36,8 +35,8 @@ class Run:
     work: dict                    # 'P2.normal' etc. -> cumulative J taken out of the tractor, per step
     in_contact: dict              # 'P1'/'P2'/'P3' -> bool per step
     release_time: float
+    soil_sink: np.ndarray | None = None   # m, soil plate displacement into the ground
     xml: str = ''
-    events: dict = field(default_factory=dict)
 
 
 def simulate_upset(tractor, physics: Physics, imu_site, hold_s: float = 2.0,
@@ -52,17 +51,19 @@ def simulate_upset(tractor, physics: Physics, imu_site, hold_s: float = 2.0,
     d.qpos[j_roll] = -s * hold_angle(physics)
     mujoco.mj_forward(m, d)
     geom_name = {m.geom(n).id: n for n in CONTACTS}
+    if physics.tyre is not None:        # the sidewall is part of the wheel-face contact
+        geom_name[m.geom('SW').id] = 'P2'
     soil_dof = m.joint('soil').dofadr[0] if physics.soil is not None else None
     keys = [f'{c}.{k}' for c in CONTACTS for k in ('normal', 'tangential')] + ['soil', 'hold']
     n_steps = int(round(t_max / TIMESTEP))
     nv = m.nv
-    out_t, out_gyro, out_acc, out_roll, out_ke, out_pe = [], [], [], [], [], []
+    out_t, out_gyro, out_acc, out_roll, out_ke, out_pe, out_soil = [], [], [], [], [], [], []
+    soil_q = m.joint('soil').qposadr[0] if physics.soil is not None else None
     work_rows = []
     contact_rows = []
     acc_work = dict.fromkeys(keys, 0.0)
     released = False
     first_rops = None
-    events = {}
     release_step = int(round(hold_s / TIMESTEP))
     for step in range(n_steps):
         if step == release_step:
@@ -80,7 +81,7 @@ def simulate_upset(tractor, physics: Physics, imu_site, hold_s: float = 2.0,
         touching = dict.fromkeys(CONTACTS, False)
         for i in range(d.ncon):
             con = d.contact[i]
-            name = geom_name.get(con.geom1) or geom_name.get(con.geom2)
+            name = geom_name.get(con.geom1, geom_name.get(con.geom2))
             if name is None or con.efc_address < 0:
                 continue
             adr, dim = con.efc_address, con.dim
@@ -102,6 +103,8 @@ def simulate_upset(tractor, physics: Physics, imu_site, hold_s: float = 2.0,
         out_roll.append(d.qpos[j_roll])
         out_ke.append(d.energy[1])
         out_pe.append(d.energy[0])
+        if soil_q is not None:
+            out_soil.append(-d.qpos[soil_q])
         work_rows.append(dict(acc_work))
         contact_rows.append(touching)
         if first_rops is not None and t_now > first_rops + after_rops_s:
@@ -111,17 +114,45 @@ def simulate_upset(tractor, physics: Physics, imu_site, hold_s: float = 2.0,
                phi=-s * roll, kinetic=np.array(out_ke), potential=np.array(out_pe),
                work={k: np.array([w[k] for w in work_rows]) for k in keys},
                in_contact={c: np.array([r[c] for r in contact_rows]) for c in CONTACTS},
-               release_time=release_step * TIMESTEP, xml=xml, events=events)
+               release_time=release_step * TIMESTEP, xml=xml,
+               soil_sink=np.array(out_soil) if soil_q is not None else None)
+
+
+IMPACT_GAP_S = 0.002      # contact gaps shorter than this belong to the same impact
+IMPACT_MAX_S = 0.100      # an impact window ends at the latest this long after its first contact
+
+
+def impact_end(run: Run, contact: str, start: int) -> int:
+    """First step after the impact that starts at step `start` at sphere `contact`.
+
+    The impact is the first contact interval (steps with the contact loaded), gaps shorter
+    than IMPACT_GAP_S bridged, capped at IMPACT_MAX_S.
+    """
+    on = run.in_contact[contact]
+    gap = int(round(IMPACT_GAP_S / TIMESTEP))
+    cap = min(len(on), start + int(round(IMPACT_MAX_S / TIMESTEP)))
+    j, last_on = start, start
+    while j < cap and j - last_on <= gap:
+        if on[j]:
+            last_on = j
+        j += 1
+    return last_on + 1
 
 
 def energy_labels(run: Run) -> dict:
     """Truth energies of a run (J): kinetic energy before C, tyre loss at C, ROPS energy at E.
 
-    Windows: impact C starts at the first step with the wheel-face sphere P2 loaded after the
-    release, impact E at the first step with the ROPS sphere P3 loaded. The tyre loss is all
-    the work taken out at the wheel spheres P1 and P2 from C until E; the ROPS energy is the
-    normal-direction work absorbed at the ROPS sphere P3 from E to the end; the ROPS point's
-    friction (sliding) work is booked apart, as is the soil's.
+    Impact C starts at the first step after the release with the wheel face loaded (edge P2 or
+    the tyre sidewall), impact E at the first step with the ROPS sphere P3 loaded.
+
+    * tyre loss: the work taken out at the wheel contacts (P1, P2, sidewall) from C until E,
+      which is the energy balance of the tractor over that interval;
+    * ROPS energy: the work taken out at the ROPS contact during the ROPS impact (its first
+      contact interval, `impact_end`), normal and tangential together: the kinetic energy the
+      impact removes, as the rigid model's ledger books `rops` for the ROPS impulse. Its normal
+      part alone (the crushing work) is `e_rops_normal_J`;
+    * ROPS sliding: the friction work at the ROPS contact after the impact (the rigid ledger's
+      `sliding`); soil: the work of the soil damper from E on.
     """
     after = run.t >= run.release_time
     i_c = int(np.argmax(after & run.in_contact['P2']))
@@ -150,13 +181,21 @@ def energy_labels(run: Run) -> dict:
     }
     if has_c:
         end = i_e if has_e else last + 1
-        out['tyre_loss_J'] = between('P1.normal', i_c, end) + between('P1.tangential', i_c, end) \
-            + between('P2.normal', i_c, end) + between('P2.tangential', i_c, end)
+        out['tyre_loss_J'] = sum(between(f'{c}.{d}', i_c, end) for c in ('P1', 'P2')
+                                 for d in ('normal', 'tangential'))
     if has_e:
-        out['e_rops_J'] = between('P3.normal', i_e, last + 1)
-        out['rops_sliding_J'] = between('P3.tangential', i_e, last + 1)
+        i_x = impact_end(run, 'P3', i_e)
+        normal = between('P3.normal', i_e, i_x)
+        out['e_rops_J'] = normal + between('P3.tangential', i_e, i_x)
+        out['e_rops_normal_J'] = normal
+        out['rops_impact_duration_s'] = (i_x - i_e) * TIMESTEP
+        out['rops_sliding_J'] = between('P3.tangential', i_x, last + 1)
+        out['rops_after_impact_J'] = between('P3.normal', i_x, last + 1)
         out['soil_J'] = between('soil', i_e, last + 1)
+        if run.soil_sink is not None:
+            out['soil_max_sink_m'] = float(np.max(run.soil_sink[i_e:]))
         out['ke_before_rops_impact_J'] = float(run.kinetic[i_e])
-        # Peak of the ROPS normal work within the impact: what a springy ROPS stores at most.
-        out['e_rops_peak_J'] = float(np.max(w['P3.normal'][i_e:]) - before('P3.normal', i_e))
+        out['ke_after_rops_impact_J'] = float(run.kinetic[min(i_x, last)])
+        # Peak of the ROPS normal work within the impact: what a springy ROPS holds at most.
+        out['e_rops_peak_J'] = float(np.max(w['P3.normal'][i_e:i_x])) - before('P3.normal', i_e)
     return out

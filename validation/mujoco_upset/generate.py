@@ -29,6 +29,8 @@ from upset_model import TIMESTEP, body_point, hold_angle, tip_angle  # noqa: E40
 
 TRACTOR = 'config/thesis_tractor.yaml'
 HEADER = 't,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z'
+HOLD_S = 2.5          # s held still before the release
+SETTLE_S = 0.5        # s at the start of the hold left out of the recording (contacts settling)
 # IMU on the rear axle centre line: cm_to_rear_axle behind the cm, at the axle height.
 IMU_REAR_AXLE = (-0.538, 0.430)          # (x forward from the cm, height above ground), m
 
@@ -55,13 +57,15 @@ def outcome(run, labels, physics) -> str:
 def run_case(case, tractor, index: int):
     """Simulate one case; return (csv text, truth dict)."""
     site = imu_site(tractor, case.physics)
-    run = simulate_upset(tractor, case.physics, site)
+    run = simulate_upset(tractor, case.physics, site, hold_s=HOLD_S)
     labels = energy_labels(run)
     seed = SEED + index
     rng = np.random.default_rng(seed)
     spec = ImuSpec(rate_hz=case.rate_hz, gyro_bias=case.gyro_bias)
-    ts, g, a, clipped = sample(run.t, run.gyro, run.acc, spec, rng)
-    ts = ts + case.time_offset
+    ts, g, a = sample(run.t, run.gyro, run.acc, spec, rng)
+    keep = ts > SETTLE_S + 1e-9
+    ts, g, a = ts[keep] + case.time_offset, g[keep], a[keep]
+    clipped = {'gyro': int(np.sum(np.abs(g) >= GYRO_FULL_SCALE)), 'acc': int(np.sum(np.abs(a) >= ACC_FULL_SCALE))}
     lines = [HEADER]
     for i in range(len(ts)):
         lines.append(f'{ts[i]:.6f},{g[i, 0]:.6f},{g[i, 1]:.6f},{g[i, 2]:.6f},'

@@ -28,7 +28,7 @@ class ImuSpec:
 
 
 def sample(t, gyro, acc, spec: ImuSpec, rng: np.random.Generator):
-    """Output samples (t, gyro (N, 3), acc (N, 3), clipped counts) of the IMU `spec`.
+    """Output samples (t, gyro (N, 3), acc (N, 3)) of the IMU `spec`, clipped at full scale.
 
     t, gyro, acc are the per-step simulation values; the sample time is the end of its block.
     """
@@ -41,6 +41,4 @@ def sample(t, gyro, acc, spec: ImuSpec, rng: np.random.Generator):
     a = acc[:k * n].reshape(k, n, 3).mean(axis=1)
     g = g + np.asarray(spec.gyro_bias) + rng.normal(0.0, spec.gyro_noise, g.shape)
     a = a + np.asarray(spec.acc_bias) + rng.normal(0.0, spec.acc_noise, a.shape)
-    clipped = {'gyro': int(np.sum(np.abs(g) > GYRO_FULL_SCALE)),
-               'acc': int(np.sum(np.abs(a) > ACC_FULL_SCALE))}
-    return ts, np.clip(g, -GYRO_FULL_SCALE, GYRO_FULL_SCALE), np.clip(a, -ACC_FULL_SCALE, ACC_FULL_SCALE), clipped
+    return ts, np.clip(g, -GYRO_FULL_SCALE, GYRO_FULL_SCALE), np.clip(a, -ACC_FULL_SCALE, ACC_FULL_SCALE)

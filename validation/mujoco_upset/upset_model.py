@@ -14,18 +14,21 @@ the side the tractor rolls onto, i.e. the origin of the Table 6.1 frame. A Table
 the right. The hinge is placed at P1, so the hinge angle is the REP-103 roll angle and a
 rotation about P1 moves neither slide.
 
-Only three small spheres collide, at P1, P2 and P3 (every other part of a tractor is left out,
-as in the planar rigid model). The slope plane is moved down by the sphere radius, so a sphere
-touches exactly when its point P_k reaches the slope surface of the rigid model.
+Only small spheres collide: at P1, P2 and P3 (every other part of a tractor is left out, as in
+the planar rigid model), plus the tyre sidewall when the tyre is elastic (`Tyre`). The slope
+plane is moved down by the sphere radius, so a sphere touches exactly when its point P_k
+reaches the slope surface of the rigid model.
 """
 from __future__ import annotations
 
 import math
+
+import numpy as np
 from dataclasses import dataclass, field
 
 G = 9.80665
 TIMESTEP = 0.00025            # s; the IMU rates 100 / 200 / 500 / 1000 Hz are whole multiples
-SPHERE_RADIUS = 0.004         # m, radius of the contact spheres at P1, P2, P3
+SPHERE_RADIUS = 0.001         # m, radius of the contact spheres (a sphere rolls: its centre moves r per radian)
 
 # Base contact: stiff and critically damped (close to the rigid model's hard impacts), with a
 # friction high enough that the contact point sticks (the rigid model's pivots do not slip).
@@ -59,6 +62,28 @@ class Soil:
 
 
 @dataclass(frozen=True)
+class Tyre:
+    """An elastic tyre sidewall: the wheel face between the wheel edges P1 and P2 bulges out.
+
+    One contact sphere stands `bulge` out of the wheel face, at the foot of the cm on the face
+    (so its push goes through the cm and leaves the roll rate alone). It meets the slope just
+    before the wheel edge P2 does, is compliant and lightly damped, and throws the tractor
+    back up (the bounce); the stiff edge P2 then takes over as the pivot. MuJoCo direct
+    contact parameters: `stiffness` (1/s^2) and `damping` (1/s) of the contact's reference
+    acceleration, i.e. natural frequency sqrt(stiffness) and damping ratio
+    damping / (2 sqrt(stiffness)).
+    """
+
+    stiffness: float = 5.0e4
+    damping: float = 55.0
+    bulge: float = 0.03        # m
+
+    @property
+    def contact(self) -> Contact:
+        return Contact(solref=(-self.stiffness, -self.damping))
+
+
+@dataclass(frozen=True)
 class Physics:
     """Everything the engine is told about one upset (true values, not the tool's)."""
 
@@ -71,10 +96,20 @@ class Physics:
     p2: Contact = field(default_factory=Contact)
     p3: Contact = field(default_factory=Contact)
     soil: Soil | None = None
+    tyre: Tyre | None = None              # elastic tyre sidewall (None: the hard wheel face)
 
     @property
     def s(self) -> int:
         return 1 if self.side == 'left' else -1
+
+
+def sidewall_point(tractor, physics: Physics):
+    """Table 6.1 point of the tyre sidewall contact: the cm's foot on the wheel face, pushed out."""
+    a1, a2 = tractor.lower_wheel_edge, tractor.upper_wheel_edge
+    u = (a2 - a1) / math.hypot(*(a2 - a1))
+    foot = a1 + u * float((np.asarray(physics.cm, float) - a1) @ u)
+    outward = np.array([-u[1], u[0]])
+    return foot + physics.tyre.bulge * outward
 
 
 def tip_angle(cm) -> float:
@@ -124,6 +159,10 @@ def build_mjcf(tractor, physics: Physics, imu_site) -> str:
     i_roll = tractor.roll_inertia_cm
     q_hold = -s * hold_angle(physics)
     p3_type = 1
+    sidewall = ''
+    if physics.tyre is not None:
+        sidewall = _sphere('SW', body_point(physics, sidewall_point(tractor, physics)),
+                           physics.tyre.contact)
     soil_xml = ''
     if physics.soil is not None:
         soil = physics.soil
@@ -155,6 +194,7 @@ def build_mjcf(tractor, physics: Physics, imu_site) -> str:
       {_sphere('P1', p1, physics.p1)}
       {_sphere('P2', p2, physics.p2)}
       {_sphere('P3', p3, physics.p3, p3_type)}
+ {sidewall}
       <site name="imu" pos="{_v(imu_site)}"/>
     </body>
     {soil_xml}
