@@ -104,9 +104,14 @@ def run_case(case, tractor, index: int):
         't_wheel_impact_s': shifted(labels['t_wheel_impact_s']),
         't_rops_impact_s': shifted(labels['t_rops_impact_s']),
         'ke_before_rops_impact_J': _r(labels.get('ke_before_rops_impact_J')),
+        'ke_after_rops_impact_J': _r(labels.get('ke_after_rops_impact_J')),
+        'rops_impact_duration_s': _r(labels.get('rops_impact_duration_s'), 5),
+        'e_rops_normal_J': _r(labels.get('e_rops_normal_J')),
         'e_rops_peak_J': _r(labels.get('e_rops_peak_J')),
         'rops_sliding_J': _r(labels.get('rops_sliding_J')),
-        'soil_J': _r(labels.get('soil_J')),
+        'rops_after_impact_J': _r(labels.get('rops_after_impact_J')),
+        'ground_J': _r(labels.get('soil_J')),
+        'soil_max_sink_m': _r(labels.get('soil_max_sink_m'), 5),
         'ledger_J': {k: _r(v) for k, v in labels['ledger_J'].items()},
         'ledger_residual_J': _r(labels['ledger_residual_J']),
         'final_roll_deg': round(math.degrees(float(run.phi[-1])), 3),
@@ -148,7 +153,7 @@ def main(argv=None) -> int:
             (HERE / 'upset.xml').write_text(run.xml)
         print(f'{case.name:18s} {case.rate_hz:5d} Hz  tyres {truth["tyre_loss_J"]:8.1f} J  '
               f'E_ROPS {truth["e_rops_J"]:8.1f} J  KE before C {truth["ke_before_wheel_impact_J"]:7.1f} J  '
-              f'sliding {truth["rops_sliding_J"]:7.1f} J  soil {truth["soil_J"]:7.1f} J  '
+              f'sliding {truth["rops_sliding_J"]:7.1f} J  ground {truth["ground_J"]:7.1f} J  '
               f'clipped acc {truth["imu"]["clipped_samples"]["acc"]}')
     return 0
 
