@@ -18,7 +18,7 @@ import numpy as np
 
 from upset_model import TIMESTEP, Physics, build_mjcf, hold_angle
 
-CONTACTS = ('P1', 'P2', 'P3')
+CONTACTS = ('P1', 'P2', 'SW', 'P3')     # SW: the tyre sidewall (elastic tyre only)
 
 
 @dataclass
@@ -33,7 +33,7 @@ class Run:
     kinetic: np.ndarray           # J
     potential: np.ndarray         # J (gravity + soil spring)
     work: dict                    # 'P2.normal' etc. -> cumulative J taken out of the tractor, per step
-    in_contact: dict              # 'P1'/'P2'/'P3' -> bool per step
+    in_contact: dict              # 'P1'/'P2'/'SW'/'P3' -> bool per step
     release_time: float
     soil_sink: np.ndarray | None = None   # m, soil plate displacement into the ground
     xml: str = ''
@@ -50,9 +50,7 @@ def simulate_upset(tractor, physics: Physics, imu_site, hold_s: float = 2.0,
     j_roll = m.joint('roll').qposadr[0]
     d.qpos[j_roll] = -s * hold_angle(physics)
     mujoco.mj_forward(m, d)
-    geom_name = {m.geom(n).id: n for n in CONTACTS}
-    if physics.tyre is not None:        # the sidewall is part of the wheel-face contact
-        geom_name[m.geom('SW').id] = 'P2'
+    geom_name = {m.geom(n).id: n for n in CONTACTS if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n) >= 0}
     soil_dof = m.joint('soil').dofadr[0] if physics.soil is not None else None
     keys = [f'{c}.{k}' for c in CONTACTS for k in ('normal', 'tangential')] + ['soil', 'hold']
     n_steps = int(round(t_max / TIMESTEP))
@@ -155,9 +153,10 @@ def energy_labels(run: Run) -> dict:
       `sliding`); soil: the work of the soil damper from E on.
     """
     after = run.t >= run.release_time
-    i_c = int(np.argmax(after & run.in_contact['P2']))
+    face = run.in_contact['P2'] | run.in_contact['SW']
+    i_c = int(np.argmax(after & face))
     i_e = int(np.argmax(after & run.in_contact['P3']))
-    has_c = bool((after & run.in_contact['P2']).any())
+    has_c = bool((after & face).any())
     has_e = bool((after & run.in_contact['P3']).any())
     w = run.work
     last = len(run.t) - 1
@@ -181,7 +180,7 @@ def energy_labels(run: Run) -> dict:
     }
     if has_c:
         end = i_e if has_e else last + 1
-        out['tyre_loss_J'] = sum(between(f'{c}.{d}', i_c, end) for c in ('P1', 'P2')
+        out['tyre_loss_J'] = sum(between(f'{c}.{d}', i_c, end) for c in ('P1', 'P2', 'SW')
                                  for d in ('normal', 'tangential'))
     if has_e:
         i_x = impact_end(run, 'P3', i_e)

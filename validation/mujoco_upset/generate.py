@@ -31,6 +31,7 @@ TRACTOR = 'config/thesis_tractor.yaml'
 HEADER = 't,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z'
 HOLD_S = 2.5          # s held still before the release
 SETTLE_S = 0.5        # s at the start of the hold left out of the recording (contacts settling)
+AFTER_ROPS_S = 2.5    # s recorded after the first ROPS contact (every case is at rest by then)
 # IMU on the rear axle centre line: cm_to_rear_axle behind the cm, at the axle height.
 IMU_REAR_AXLE = (-0.538, 0.430)          # (x forward from the cm, height above ground), m
 
@@ -48,16 +49,26 @@ def imu_site(tractor, physics):
     return (x, centre[1], centre[2])
 
 
-def outcome(run, labels, physics) -> str:
+def outcome(run, labels, physics, tractor) -> str:
+    """The rigid model's wording: after the ROPS impact, did the cm pass over the ROPS point?"""
     if labels['t_rops_impact_s'] is None:
         return 'stopped on the wheel face' if labels['t_wheel_impact_s'] is not None else 'no tip'
-    return 'non-continuous rolling'
+    d = np.asarray(physics.cm, float) - tractor.rops_impact
+    rolled_over = bool(np.any(run.phi > math.atan2(d[0], d[1])))
+    return 'continuous rolling' if rolled_over else 'non-continuous rolling'
+
+
+def rests_on(run) -> str:
+    """Which contacts carry the tractor at the end of the recording."""
+    loaded = [c for c in ('P1', 'P2', 'SW', 'P3') if run.in_contact[c][-400:].any()]
+    names = {'P1': 'lower wheel edge', 'P2': 'upper wheel edge', 'SW': 'tyre sidewall', 'P3': 'ROPS'}
+    return ' + '.join(names[c] for c in loaded)
 
 
 def run_case(case, tractor, index: int):
     """Simulate one case; return (csv text, truth dict)."""
     site = imu_site(tractor, case.physics)
-    run = simulate_upset(tractor, case.physics, site, hold_s=HOLD_S)
+    run = simulate_upset(tractor, case.physics, site, hold_s=HOLD_S, after_rops_s=AFTER_ROPS_S)
     labels = energy_labels(run)
     seed = SEED + index
     rng = np.random.default_rng(seed)
@@ -93,7 +104,8 @@ def run_case(case, tractor, index: int):
         'e_rops_J': _r(labels['e_rops_J']),
         'tyre_loss_J': _r(labels['tyre_loss_J']),
         'ke_before_wheel_impact_J': _r(labels['ke_before_wheel_impact_J']),
-        'outcome': outcome(run, labels, p),
+        'outcome': outcome(run, labels, p, tractor),
+        'rests_on': rests_on(run),
         'mujoco_version': mujoco.__version__,
         'seed': seed,
         'note': case.note,

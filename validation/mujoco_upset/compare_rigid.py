@@ -1,11 +1,13 @@
-"""How far the engine's null case is from the project's rigid inelastic model.
+"""How far the engine is from the project's rigid model, on the null and the thesis case.
 
-    .venv/bin/python validation/mujoco_upset/compare_null.py
+    .venv/bin/python validation/mujoco_upset/compare_rigid.py
 
 Runs the null case in MuJoCo and `simulate(RolloverModel.preset(tractor, 'inelastic'), ...)`
-from the same release state (MuJoCo's roll angle and roll rate at the release), and writes
-`null_vs_rigid.png` (roll rate against time from the release) and `null_vs_rigid.json`
-(impact times, roll-rate jumps, energies), and prints the table of the README.
+from the same release state (MuJoCo's roll angle and roll rate at the release) and writes
+`null_vs_rigid.png` (roll rate and kinetic energy against time from the release) and
+`null_vs_rigid.json` (impact times, roll-rate jumps, energies); the same for the thesis case
+against the rigid mixed model calibrated to 890 J / 1095 J (`thesis_vs_rigid.*`). Prints the
+tables of the README.
 """
 from __future__ import annotations
 
@@ -33,7 +35,7 @@ def mujoco_figures(run, labels, physics):
     s = physics.s
     omega = -s * run.gyro[:, 0]             # planar roll rate, positive rolling downhill
     after = run.t >= run.release_time
-    i_c = int(np.argmax(after & run.in_contact['P2']))
+    i_c = int(np.argmax(after & (run.in_contact['P2'] | run.in_contact['SW'])))
     i_e = int(np.argmax(after & run.in_contact['P3']))
     k = int(round(AFTER_S / (run.t[1] - run.t[0])))
     j_c, j_e = i_c + k, i_e + k
@@ -62,36 +64,33 @@ def rigid_figures(traj):
     }
 
 
-def main() -> int:
-    sys.path.insert(0, str(generate.ROOT))
-    from rollover_monitor.physics.model import RolloverModel
+def compare(tractor, case_name, model, label, stem):
+    """Run `case_name` in MuJoCo and `model` from its release state; write <stem>.png/.json."""
     from rollover_monitor.physics.simulate import simulate
 
-    tractor = generate.load_tractor()
-    case = by_name('null')
-    p = case.physics
-    run = simulate_upset(tractor, p, generate.imu_site(tractor, p), hold_s=generate.HOLD_S)
+    p = by_name(case_name).physics
+    run = simulate_upset(tractor, p, generate.imu_site(tractor, p), hold_s=generate.HOLD_S,
+                         after_rops_s=generate.AFTER_ROPS_S)
     labels = energy_labels(run)
     i_r = int(np.argmax(run.t >= run.release_time))
     phi0, omega0 = float(run.phi[i_r]), float(-p.s * run.gyro[i_r, 0])
-    traj = simulate(RolloverModel.preset(tractor, 'inelastic'), math.radians(p.slope_deg),
-                    phi0=phi0, omega0=max(omega0, 0.0), dt=0.0005)
+    traj = simulate(model, math.radians(p.slope_deg), phi0=phi0, omega0=max(omega0, 0.0), dt=0.0005)
     mj, rg = mujoco_figures(run, labels, p), rigid_figures(traj)
     rows = {k: {'mujoco': round(mj[k], 4), 'rigid': round(rg[k], 4), 'difference': round(mj[k] - rg[k], 4),
                 'relative': round((mj[k] - rg[k]) / rg[k], 4) if rg[k] else None} for k in mj}
-    out = {'release_roll_deg': round(math.degrees(phi0), 4), 'release_roll_rate_rad_s': round(omega0, 6),
-           'figures': rows, 'rigid_outcome': traj.outcome}
-    (HERE / 'null_vs_rigid.json').write_text(json.dumps(out, indent=2) + '\n')
+    out = {'case': case_name, 'rigid_model': label, 'release_roll_deg': round(math.degrees(phi0), 4),
+           'release_roll_rate_rad_s': round(omega0, 6), 'figures': rows, 'rigid_outcome': traj.outcome}
+    (HERE / f'{stem}.json').write_text(json.dumps(out, indent=2) + '\n')
 
     fig, ax = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
     t_mj = run.t - run.release_time
     sel = (t_mj > -0.2) & (t_mj < 2.6)
-    ax[0].plot(t_mj[sel], -p.s * run.gyro[sel, 0], label='MuJoCo null case (noise-free, 4 kHz)')
-    ax[0].plot(traj.t, traj.omega, '--', label='rigid inelastic model (simulate)')
+    ax[0].plot(t_mj[sel], -p.s * run.gyro[sel, 0], label=f'MuJoCo {case_name} case (noise-free, 4 kHz)')
+    ax[0].plot(traj.t, traj.omega, '--', label=label)
     ax[0].set_ylabel('roll rate towards downhill (rad/s)')
     ax[0].legend()
-    ax[0].set_title(f'Null case vs rigid inelastic model, same release state '
-                    f'({math.degrees(phi0):.2f} deg, {omega0:.3f} rad/s)')
+    ax[0].set_title(f'{case_name} case vs {label}, same release state '
+                    f'({math.degrees(phi0):.2f} deg, {omega0:.3f} rad/s)', fontsize=10)
     ax[1].plot(t_mj[sel], run.kinetic[sel], label='MuJoCo kinetic energy')
     ax[1].plot(traj.t, traj.ke, '--', label='rigid kinetic energy')
     ax[1].set_ylabel('kinetic energy (J)')
@@ -101,14 +100,35 @@ def main() -> int:
         a.grid(alpha=0.3)
         a.set_xlim(1.4, 2.6)
     fig.tight_layout()
-    fig.savefig(HERE / 'null_vs_rigid.png', dpi=90)
+    fig.savefig(HERE / f'{stem}.png', dpi=90)
+    plt.close(fig)
 
-    print(f'release state: roll {math.degrees(phi0):.3f} deg, roll rate {omega0:.4f} rad/s')
-    print(f'| quantity | MuJoCo null | rigid inelastic | difference |')
+    print(f'{case_name} vs {label}: release roll {math.degrees(phi0):.3f} deg, roll rate {omega0:.4f} rad/s')
+    print('| quantity | MuJoCo | rigid | difference |')
     print('|---|---|---|---|')
     for k, r in rows.items():
         rel = f' ({100 * r["relative"]:+.1f} %)' if r['relative'] is not None else ''
         print(f'| {k} | {r["mujoco"]:.4g} | {r["rigid"]:.4g} | {r["difference"]:+.4g}{rel} |')
+    print()
+
+
+def main() -> int:
+    sys.path.insert(0, str(generate.ROOT))
+    from rollover_monitor.physics.calibrate import calibrate
+    from rollover_monitor.physics.impacts import ElasticTyreImpact, SlidingRopsImpact
+    from rollover_monitor.physics.model import RolloverModel
+
+    tractor = generate.load_tractor()
+    compare(tractor, 'null', RolloverModel.preset(tractor, 'inelastic'), 'rigid inelastic model',
+            'null_vs_rigid')
+    mixed = RolloverModel.preset(tractor, 'mixed')
+    cal = calibrate(mixed, math.radians(12.0), 890.0, 1095.0)
+    fitted = mixed.with_laws(ElasticTyreImpact(ke=cal.tyre_elasticity),
+                             SlidingRopsImpact(mu=cal.rops_friction,
+                                               ground_absorption=tractor.impact.ground_absorption))
+    compare(tractor, 'thesis', fitted,
+            f'rigid model calibrated to 890/1095 J (ke {cal.tyre_elasticity:.3f}, mu {cal.rops_friction:.3f})',
+            'thesis_vs_rigid')
     return 0
 
 
