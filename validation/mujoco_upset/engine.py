@@ -6,7 +6,8 @@ rows of an elliptic friction cone), with `v` the mean of the generalised velocit
 after the step (exact kinetic-energy bookkeeping for MuJoCo's semi-implicit Euler step). The
 energy a contact takes out of the tractor is minus that power integrated over time, kept per
 contact sphere and per direction (normal / tangential). The soil damper's dissipation is
-booked the same way. A check: kinetic + potential energy + all dissipations stays equal to the
+booked the same way, and so is the work of the force that carries the soil plate's weight
+(`soil_weight`). A check: kinetic + potential energy + all these works stays equal to the
 energy at the release (`ledger_residual_J`).
 """
 from __future__ import annotations
@@ -52,7 +53,7 @@ def simulate_upset(tractor, physics: Physics, imu_site, hold_s: float = 2.0,
     mujoco.mj_forward(m, d)
     geom_name = {m.geom(n).id: n for n in CONTACTS if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n) >= 0}
     soil_dof = m.joint('soil').dofadr[0] if physics.soil is not None else None
-    keys = [f'{c}.{k}' for c in CONTACTS for k in ('normal', 'tangential')] + ['soil', 'hold']
+    keys = [f'{c}.{k}' for c in CONTACTS for k in ('normal', 'tangential')] + ['soil', 'soil_weight', 'hold']
     n_steps = int(round(t_max / TIMESTEP))
     nv = m.nv
     out_t, out_gyro, out_acc, out_roll, out_ke, out_pe, out_soil = [], [], [], [], [], [], []
@@ -93,6 +94,8 @@ def simulate_upset(tractor, physics: Physics, imu_site, hold_s: float = 2.0,
                 acc_work['hold'] -= power_rows[r] * TIMESTEP
         if soil_dof is not None:
             acc_work['soil'] -= d.qfrc_damper[soil_dof] * v_avg[soil_dof] * TIMESTEP
+            # The soil carries its own weight (gravcomp): that force's work, not a loss.
+            acc_work['soil_weight'] -= d.qfrc_gravcomp[soil_dof] * v_avg[soil_dof] * TIMESTEP
         if released and touching['P3'] and first_rops is None:
             first_rops = t_now
         out_t.append(t_now)
