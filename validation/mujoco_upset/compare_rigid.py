@@ -45,6 +45,7 @@ def mujoco_figures(run, labels, physics):
         'omega_before_E': float(omega[i_e - 1]), 'omega_after_E': float(omega[j_e]),
         'ke_before_C_J': labels['ke_before_wheel_impact_J'], 'tyre_loss_J': labels['tyre_loss_J'],
         'ke_before_E_J': labels['ke_before_rops_impact_J'], 'e_rops_J': labels['e_rops_J'],
+        'rops_sliding_J': labels['rops_sliding_J'],
     }
 
 
@@ -61,6 +62,7 @@ def rigid_figures(traj):
         'omega_before_E': float(traj.omega[i_e - 1]), 'omega_after_E': after(i_e, e['t']),
         'ke_before_C_J': c['ke_before'], 'tyre_loss_J': c['losses']['tyres'],
         'ke_before_E_J': e['ke_before'], 'e_rops_J': traj.e_rops,
+        'rops_sliding_J': float(traj.losses['sliding'][-1]),
     }
 
 

@@ -37,6 +37,7 @@ class Run:
     in_contact: dict              # 'P1'/'P2'/'SW'/'P3' -> bool per step
     release_time: float
     soil_sink: np.ndarray | None = None   # m, soil plate displacement into the ground
+    cm_downhill: np.ndarray | None = None  # m, cm position along the slope, downhill positive
     xml: str = ''
 
 
@@ -58,6 +59,10 @@ def simulate_upset(tractor, physics: Physics, imu_site, hold_s: float = 2.0,
     nv = m.nv
     out_t, out_gyro, out_acc, out_roll, out_ke, out_pe, out_soil = [], [], [], [], [], [], []
     soil_q = m.joint('soil').qposadr[0] if physics.soil is not None else None
+    body = m.body('tractor').id
+    slope = np.radians(physics.slope_deg)
+    downhill = np.array([s * np.cos(slope), -np.sin(slope)])     # world (y, z)
+    out_cm = []
     work_rows = []
     contact_rows = []
     acc_work = dict.fromkeys(keys, 0.0)
@@ -104,6 +109,7 @@ def simulate_upset(tractor, physics: Physics, imu_site, hold_s: float = 2.0,
         out_roll.append(d.qpos[j_roll])
         out_ke.append(d.energy[1])
         out_pe.append(d.energy[0])
+        out_cm.append(float(d.xipos[body][1:] @ downhill))
         if soil_q is not None:
             out_soil.append(-d.qpos[soil_q])
         work_rows.append(dict(acc_work))
@@ -116,7 +122,8 @@ def simulate_upset(tractor, physics: Physics, imu_site, hold_s: float = 2.0,
                work={k: np.array([w[k] for w in work_rows]) for k in keys},
                in_contact={c: np.array([r[c] for r in contact_rows]) for c in CONTACTS},
                release_time=release_step * TIMESTEP, xml=xml,
-               soil_sink=np.array(out_soil) if soil_q is not None else None)
+               soil_sink=np.array(out_soil) if soil_q is not None else None,
+               cm_downhill=np.array(out_cm))
 
 
 IMPACT_GAP_S = 0.002      # contact gaps shorter than this belong to the same impact
@@ -180,6 +187,7 @@ def energy_labels(run: Run) -> dict:
         't_rops_impact_s': float(run.t[i_e]) if has_e else None,
         'ledger_J': {k: float(w[k][last]) - before(k, i_r) for k in w},
         'ledger_residual_J': float(run.kinetic[last] + run.potential[last] + dissipated - total_start),
+        'cm_travel_downhill_m': float(run.cm_downhill[last] - run.cm_downhill[i_r]),
     }
     if has_c:
         end = i_e if has_e else last + 1

@@ -127,6 +127,7 @@ def run_case(case, tractor, index: int):
         'ledger_J': {k: _r(v) for k, v in labels['ledger_J'].items()},
         'ledger_residual_J': _r(labels['ledger_residual_J']),
         'final_roll_deg': round(math.degrees(float(run.phi[-1])), 3),
+        'cm_travel_downhill_m': _r(labels['cm_travel_downhill_m'], 4),
         'imu': {'gyro_noise_rad_s': spec.gyro_noise, 'acc_noise_m_s2': spec.acc_noise,
                 'gyro_bias_rad_s': list(spec.gyro_bias), 'acc_bias_m_s2': list(spec.acc_bias),
                 'gyro_full_scale_rad_s': round(GYRO_FULL_SCALE, 6),
