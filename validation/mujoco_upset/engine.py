@@ -77,8 +77,10 @@ def simulate_upset(tractor, physics: Physics, imu_site, hold_s: float = 2.0,
             released = True
         v0 = d.qvel.copy()
         t_now = d.time
+        roll_now = float(d.qpos[j_roll])
         mujoco.mj_step(m, d)
-        # Sensors, energies, constraint forces and Jacobians now belong to the state at t_now.
+        # Sensors, energies, positions, constraint forces and Jacobians now belong to the state
+        # at t_now (qpos and qvel are already the next step's).
         v_avg = 0.5 * (v0 + d.qvel)
         J = d.efc_J.reshape(-1, nv) if d.nefc else np.zeros((0, nv))
         power_rows = d.efc_force * (J @ v_avg) if d.nefc else np.zeros(0)
@@ -106,7 +108,7 @@ def simulate_upset(tractor, physics: Physics, imu_site, hold_s: float = 2.0,
         out_t.append(t_now)
         out_gyro.append(d.sensor('gyro').data.copy())
         out_acc.append(d.sensor('acc').data.copy())
-        out_roll.append(d.qpos[j_roll])
+        out_roll.append(roll_now)
         out_ke.append(d.energy[1])
         out_pe.append(d.energy[0])
         out_cm.append(float(d.xipos[body][1:] @ downhill))
