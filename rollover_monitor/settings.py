@@ -12,12 +12,11 @@ import math
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-import yaml
-
 from rollover_monitor.errors import RolloverMonitorError
 from rollover_monitor.estimation.config import FilterConfig
 from rollover_monitor.risk.assess import SpeedAdvice
 from rollover_monitor.risk.levels import Thresholds
+from rollover_monitor.yaml_file import YamlFileError, load_yaml_file
 
 NODE_NAME = 'rollover_monitor'
 
@@ -155,9 +154,9 @@ def load_params_file(path, node_name=NODE_NAME) -> dict:
     """Read a ROS 2 --params-file YAML (`<node>: ros__parameters: ...`) and validate it."""
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise SettingsError('<file>', f'cannot read: {exc}'.splitlines()[0], str(path)) from None
+        data = load_yaml_file(path)
+    except YamlFileError as exc:
+        raise SettingsError('<file>', exc.problem, str(path)) from None
     section = None
     if isinstance(data, dict):
         for key in (node_name, '/' + node_name, '/**'):
@@ -172,6 +171,32 @@ def load_params_file(path, node_name=NODE_NAME) -> dict:
     for name, value in flat.items():
         values[name] = check_value(name, value, str(path))
     return values
+
+
+def params_files_in(argv) -> list:
+    """The ``--params-file`` paths of a ROS command line (after ``--ros-args``)."""
+    out, in_ros, args = [], False, list(argv or ())
+    for i, arg in enumerate(args):
+        if arg == '--ros-args':
+            in_ros = True
+        elif arg == '--':
+            in_ros = False
+        elif in_ros and arg == '--params-file' and i + 1 < len(args):
+            out.append(args[i + 1])
+    return out
+
+
+def check_params_files(argv) -> None:
+    """Read every ``--params-file`` of ``argv`` with the bounded YAML loader before rcl parses it.
+
+    rcl's own parser has no size, depth or alias limits; a file refused here raises
+    :class:`SettingsError` naming it, so that the node stops with one line instead of hanging.
+    """
+    for path in params_files_in(argv):
+        try:
+            load_yaml_file(path)
+        except YamlFileError as exc:
+            raise SettingsError('<file>', exc.problem, str(path)) from None
 
 
 @dataclass(frozen=True)

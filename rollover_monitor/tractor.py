@@ -14,9 +14,9 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from rollover_monitor.errors import TractorFileError
+from rollover_monitor.yaml_file import YamlFileError, load_yaml_file
 
 _TOP_KEYS = {'name', 'mass', 'roll_inertia_cm', 'wheel_radius', 'track', 'wheelbase', 'cm_height',
              'cm_to_rear_axle', 'planar', 'rops', 'impact'}
@@ -230,17 +230,9 @@ def tractor_from_dict(data, path='<memory>') -> Tractor:
 
 
 def load_tractor(path) -> Tractor:
-    """Read and validate a tractor YAML file."""
-    path = Path(path)
+    """Read and validate a tractor YAML file (bounded, alias-free YAML: ``yaml_file``)."""
     try:
-        text = path.read_text(encoding='utf-8')
-    except OSError as exc:
-        raise TractorFileError(path, '<file>', f'cannot be read: {exc.strerror or exc}') from None
-    except UnicodeDecodeError as exc:
-        raise TractorFileError(path, '<file>', f'is not a UTF-8 text (YAML) file: {exc.reason} '
-                                               f'at byte {exc.start}') from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise TractorFileError(path, '<file>', f'is not valid YAML: {exc}'.splitlines()[0]) from None
+        data = load_yaml_file(path)
+    except YamlFileError as exc:
+        raise TractorFileError(path, '<file>', exc.problem) from None
     return tractor_from_dict(data, path)

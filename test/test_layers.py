@@ -8,7 +8,7 @@ PKG = Path(__file__).resolve().parent.parent / 'rollover_monitor'
 FLOORS = [
     ('recordings.schedule', 3), ('recordings.summary', 3), ('recordings.errors', 3),
     ('recordings.mcap_salvage', 3), ('recordings', 4),         # the rest of recordings/ is the bag shell
-    ('tractor', 0), ('paths', 0), ('errors', 0),
+    ('tractor', 0), ('paths', 0), ('errors', 0), ('yaml_file', 0),
     ('physics', 1), ('standards', 1),
     ('estimation', 2), ('risk', 2), ('can', 2),
     ('monitor', 3), ('settings', 3), ('topics', 3), ('conversions', 3), ('plots', 3),

@@ -79,7 +79,7 @@ ONE_FIELD_CASES = [
     ('nan-overall-width', 'rops.overall_width', math.nan, 'rops.overall_width'),
     ('nan-cm-x', 'planar.cm', [math.nan, 0.6], 'planar.cm[0]'),
     ('inf-rops-y', 'planar.rops_impact', [0.14, math.inf], 'planar.rops_impact[1]'),
-    ('huge-integer-mass', 'mass', 10 ** 400, 'mass'),
+    ('huge-integer-mass', 'mass', 10 ** 400, '<file>'),   # refused by the YAML reader, with its line
     # negative or zero
     ('negative-mass', 'mass', -1478.0, 'mass'),
     ('zero-mass', 'mass', 0.0, 'mass'),

@@ -6,7 +6,10 @@ for CAN sources that cannot be opened. They carry the object they concern.
 """
 
 
-class CanError(Exception):
+from rollover_monitor.errors import RolloverMonitorError
+
+
+class CanError(RolloverMonitorError):
     """Base class of all rollover_monitor CAN errors."""
 
 

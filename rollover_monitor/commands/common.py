@@ -3,10 +3,19 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 
 from rollover_monitor.paths import default_tractor_file
 from rollover_monitor.tractor import load_tractor
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with a one-line error message (no usage dump) and exit code 2."""
+
+    def error(self, message):
+        sys.stderr.write(f'{self.prog}: error: {message} (see --help)\n')
+        raise SystemExit(2)
 
 
 def add_tractor_option(p) -> None:
@@ -28,6 +37,25 @@ def finite_float(lo=None, hi=None):
             raise argparse.ArgumentTypeError(f'{text} is outside [{lo}, {hi}]')
         return v
     return parse
+
+
+def seed_int(text):
+    """A random seed: an integer >= 0 (numpy's generators refuse negative seeds)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not an integer') from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f'{text} is negative; a seed is an integer >= 0')
+    return v
+
+
+def positive_float(text):
+    """A finite number > 0 (a rate or a frequency)."""
+    v = finite_float(0.0)(text)
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f'{text} must be > 0')
+    return v
 
 
 def out_dir(path) -> Path:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from rollover_monitor.commands.common import add_tractor_option
+from rollover_monitor.commands.common import add_tractor_option, seed_int
 
 
 def register(sub) -> None:
@@ -48,7 +48,7 @@ def register(sub) -> None:
     p.add_argument('--out', type=Path, default=Path('bags/demo'), help='bag to write (default bags/demo)')
     p.add_argument('--can-log', type=Path, default=None, metavar='LOG',
                    help='raw CAN log to write beside it (default: <out>_can.log; "none" to skip)')
-    p.add_argument('--seed', type=int, default=7, help='random seed (default 7)')
+    p.add_argument('--seed', type=seed_int, default=7, help='random seed, an integer >= 0 (default 7)')
     p.add_argument('--imu-rate', type=float, default=200.0, choices=(100.0, 200.0, 400.0),
                    help='IMU rate in Hz (default 200)')
     p.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap', help='bag storage (default mcap)')

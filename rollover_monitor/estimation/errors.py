@@ -6,8 +6,10 @@ built.  They carry the name of the field they concern.
 """
 from __future__ import annotations
 
+from rollover_monitor.errors import RolloverMonitorError
 
-class EstimationError(Exception):
+
+class EstimationError(RolloverMonitorError):
     """Base class of all rollover_monitor estimation errors."""
 
 

@@ -27,10 +27,12 @@ from rollover_monitor.recordings import bagmsg
 from rollover_monitor.recordings.errors import (BagOpenError, BagWriteError, DamagedRecordingError, RecordingError,
                                                 RemapError)
 from rollover_monitor.recordings.mcap_salvage import MAGIC, McapSalvage
+from rollover_monitor.yaml_file import YamlFileError, load_yaml_file
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 _MCAP_MESSAGE = struct.Struct('<BQHIQQ')     # opcode 0x05, record length, channel, sequence, log time, publish time
 _SUFFIX = {'.mcap': 'mcap', '.db3': 'sqlite3'}
+METADATA_MAX_BYTES = 16 << 20      # a split bag of many files lists each with its topics
 
 
 def parse_remap(rules) -> dict:
@@ -103,6 +105,12 @@ class BagReader:
         if found is None:
             raise BagOpenError(f'{self.path}: not a rosbag2 bag (no .mcap or .db3 storage file)', path=self.path)
         self.storage, self.storage_file = found
+        if self.path.is_dir() and (self.path / 'metadata.yaml').is_file():
+            # rosbags' YAML parser expands aliases without limit: check the file first.
+            try:
+                load_yaml_file(self.path / 'metadata.yaml', max_bytes=METADATA_MAX_BYTES)
+            except YamlFileError as exc:
+                raise BagOpenError(f'{self.path}: bad metadata.yaml: {exc.problem}', path=self.path) from None
         self._open()
 
     # ------------------------------------------------------------ opening

@@ -15,6 +15,7 @@ in the CDR bytes), so time never runs backwards for the node that listens.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Iterator
 
@@ -38,10 +39,12 @@ class Playback:
     def __init__(self, bag, rate: float = 1.0, loop: bool = False, remap: dict | None = None,
                  clock_hz: float = 100.0, loop_gap_s: float = 0.02, start_offset_s: float = 0.0,
                  topics: list | None = None):
-        if not rate > 0:
-            raise RecordingError(f'rate must be > 0, got {rate}')
-        if clock_hz is not None and not clock_hz > 0:
-            raise RecordingError(f'clock rate must be > 0 Hz, got {clock_hz}')
+        if not 0 < rate < math.inf:
+            raise RecordingError(f'rate must be a finite number > 0, got {rate}')
+        if clock_hz is not None and not 0 < clock_hz < math.inf:
+            raise RecordingError(f'clock rate must be a finite number > 0 Hz, got {clock_hz}')
+        if not 0 <= start_offset_s < math.inf:
+            raise RecordingError(f'start offset must be a finite number >= 0 s, got {start_offset_s}')
         self.bag = bag
         self.rate = float(rate)
         self.loop = bool(loop)

@@ -217,6 +217,11 @@ class Replayer:
         reader = BagReader(bag_path, self.remap)
         can_log = can_frames is not None
         self._check_inputs(reader, can_log)
+        decoder = None
+        if can_log:
+            # Built before the output directory is touched: a bad dbc_file stops here, one line.
+            from rollover_monitor.can.decode import J1939Decoder
+            decoder = J1939Decoder(self.dbc_path) if self.dbc_path else J1939Decoder()
         self._prepare_out(out_dir)
 
         self.monitor = Monitor(self.tractor, self.settings)
@@ -242,11 +247,8 @@ class Replayer:
             self.blackbox = BlackBox(float(self.values.get('blackbox.pre_s', 10.0)),
                                      float(self.values.get('blackbox.post_s', 5.0)), out_dir / 'blackbox',
                                      storage=self.storage)
-        decoder = None
         streams = [self._bag_events(reader, can_log)]
         if can_log:
-            from rollover_monitor.can.decode import J1939Decoder
-            decoder = J1939Decoder(self.dbc_path) if self.dbc_path else J1939Decoder()
             streams.append(self._can_events(can_frames, decoder))
             for t in (topics.CAN_SLOPE, topics.CAN_WHEEL_SPEED, topics.CAN_GROUND_SPEED):
                 self.can_counts[t] = TopicCounts(topics.INPUT_TOPICS[t], source='can log')

@@ -20,7 +20,7 @@ from rollover_monitor.ros.messages import message_class, qos_for_topic
 from rollover_monitor.ros.outputs import Outputs, guarded
 from rollover_monitor.ros.parameters import (ConfigurationError, ParameterGuard, advice_from, declare_all,
                                              with_advice)
-from rollover_monitor.settings import NODE_NAME, SettingsError, build_settings
+from rollover_monitor.settings import NODE_NAME, SettingsError, build_settings, check_params_files
 from rollover_monitor.tractor import load_tractor
 
 _CAN_KIND = {t: k for t, k in conversions.TOPIC_KINDS.items() if t != topics.IMU}
@@ -161,6 +161,11 @@ class RolloverMonitorNode(Node):
 
 
 def main(args=None):
+    try:
+        check_params_files(sys.argv if args is None else args)
+    except SettingsError as exc:
+        sys.stderr.write(f'{NODE_NAME}: not started: {exc}\n')
+        return 2
     try:
         rclpy.init(args=args)
     except Exception as exc:  # noqa: BLE001 - RCLError: unreadable --params-file, bad --ros-args

@@ -17,6 +17,7 @@ from typing import Callable
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
                                 SetParametersResult)
 
+from rollover_monitor.errors import RolloverMonitorError
 from rollover_monitor.risk.assess import SpeedAdvice
 from rollover_monitor.settings import PARAM_BY_NAME, PARAMS, Param, SettingsError, check_value
 
@@ -26,7 +27,7 @@ __all__ = ['descriptor', 'declare_all', 'ParameterGuard', 'ConfigurationError', 
 RUNTIME_PARAMS = tuple(p.name for p in PARAMS if not p.read_only)
 
 
-class ConfigurationError(RuntimeError):
+class ConfigurationError(RolloverMonitorError):
     """A parameter from the command line or params file cannot be used: the node does not start."""
 
 

@@ -12,13 +12,13 @@ inputs); the monitor's latched outputs, when a recorded output bag is played, TR
 """
 from __future__ import annotations
 
-import argparse
 import importlib
 import sys
 import threading
 import time
 
 from rollover_monitor import topics as topic_table
+from rollover_monitor.commands.common import OneLineParser, finite_float, positive_float
 from rollover_monitor.errors import RolloverMonitorError
 from rollover_monitor.recordings.bag import parse_remap
 from rollover_monitor.recordings.playback import Playback
@@ -121,20 +121,20 @@ class Player:
 
 
 def build_parser():
-    p = argparse.ArgumentParser(prog='rollover_monitor_player',
+    p = OneLineParser(prog='rollover_monitor_player',
                                 description='Publish a rosbag2 recording (mcap or sqlite3) in real time or at a '
                                             'rate factor, with /clock, for a node running with use_sim_time.')
     p.add_argument('bag', help='rosbag2 bag directory, or an .mcap / .db3 file')
-    p.add_argument('--rate', type=float, default=1.0, help='play speed factor (default 1.0 = real time)')
+    p.add_argument('--rate', type=positive_float, default=1.0, help='play speed factor (default 1.0 = real time)')
     p.add_argument('--loop', action='store_true', help='repeat forever (time keeps running forward)')
     p.add_argument('--remap', action='append', default=[], metavar='/OLD=/NEW', help='rename a recorded topic')
     p.add_argument('--topics', nargs='+', default=None, metavar='TOPIC', help='play only these topics (after remap)')
-    p.add_argument('--clock-hz', type=float, default=100.0, help='/clock rate in Hz of wall time (default 100)')
+    p.add_argument('--clock-hz', type=positive_float, default=100.0, help='/clock rate in Hz of wall time (default 100)')
     p.add_argument('--no-clock', action='store_true', help='do not publish /clock')
-    p.add_argument('--start-offset', type=float, default=0.0, metavar='S', help='skip the first S seconds')
+    p.add_argument('--start-offset', type=finite_float(0.0), default=0.0, metavar='S', help='skip the first S seconds')
     p.add_argument('--wait-for-subscriber', action='append', default=[], metavar='TOPIC',
                    help='before playing, wait (up to --wait-timeout) for a subscriber on TOPIC (repeatable)')
-    p.add_argument('--wait-timeout', type=float, default=10.0, help='seconds to wait for subscribers (default 10)')
+    p.add_argument('--wait-timeout', type=finite_float(0.0), default=10.0, help='seconds to wait for subscribers (default 10)')
     p.add_argument('--quiet', action='store_true', help='no start/end lines')
     return p
 
