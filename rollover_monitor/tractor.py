@@ -25,6 +25,31 @@ _ROPS_KEYS = {'reference_mass', 'overall_width', 'impact_width', 'reversible_dri
               'certified_side_energy', 'maximum_permissible_mass'}
 _IMPACT_KEYS = {'tyre_elasticity', 'rops_friction', 'ground_absorption'}
 
+#: Physical range of every numeric field (inclusive, SI units): from a small field robot to the
+#: largest articulated tractor, with margin. A value outside is a typo or a unit slip (grams,
+#: millimetres), and the models would run on it (inertia 1e-308 makes every roll rate infinite).
+#: Keyed by the dotted field name; a section parser of its own adds its rows here.
+RANGES: dict[str, tuple[float, float, str]] = {
+    'mass': (10.0, 100_000.0, 'kg'),
+    'roll_inertia_cm': (0.01, 2.0e6, 'kg m^2'),
+    'wheel_radius': (0.05, 2.5, 'm'),
+    'track': (0.1, 6.0, 'm'),
+    'wheelbase': (0.1, 12.0, 'm'),
+    'cm_height': (0.02, 6.0, 'm'),
+    'cm_to_rear_axle': (0.0, 12.0, 'm'),
+    'rops.reference_mass': (10.0, 100_000.0, 'kg'),
+    'rops.overall_width': (0.1, 6.0, 'm'),
+    'rops.impact_width': (0.0, 6.0, 'm'),
+    'rops.certified_side_energy': (0.0, 1.0e6, 'J'),
+    'rops.maximum_permissible_mass': (10.0, 200_000.0, 'kg'),
+    'impact.tyre_elasticity': (0.0, 1.0, ''),
+    'impact.rops_friction': (0.0, 10.0, ''),
+    'impact.ground_absorption': (0.0, 1.0, ''),
+    'planar.*': (-20.0, 20.0, 'm'),                       # every coordinate of a Table 6.1 point
+}
+#: Radius of gyration sqrt(roll_inertia_cm / mass) of a rigid vehicle: between these (m).
+GYRATION_RADIUS_RANGE = (0.02, 5.0)
+
 
 @dataclass(frozen=True)
 class RopsData:
@@ -116,7 +141,14 @@ def _number(data, key, path, prefix='', positive=True, allow_zero=False, optiona
         _fail(path, name, f'must be finite, got {value}')
     if positive and (value < 0 or (value == 0 and not allow_zero)):
         _fail(path, name, f'must be {"non-negative" if allow_zero else "positive"}, got {value}')
+    _in_range(path, name, value)
     return value
+
+
+def _in_range(path, name, value, key=None):
+    lo, hi, unit = RANGES.get(key or name, (-math.inf, math.inf, ''))
+    if not lo <= value <= hi:
+        _fail(path, name, f'{value:g} {unit} is outside the physical range [{lo:g}, {hi:g}]'.replace('  ', ' '))
 
 
 def _point(data, key, path):
@@ -130,6 +162,7 @@ def _point(data, key, path):
     for i, v in enumerate(value):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(_as_float(v)):
             _fail(path, f'{name}[{i}]', f'must be a finite number, got {v!r}')
+        _in_range(path, f'{name}[{i}]', float(v), 'planar.*')
         out.append(float(v))
     return np.array(out)
 
@@ -149,12 +182,13 @@ def _section(data, key, path):
 
 
 def _check_impact(imp: ImpactCoefficients, path):
-    if not 0.0 <= imp.tyre_elasticity <= 1.0:
-        _fail(path, 'impact.tyre_elasticity', f'must be within [0, 1], got {imp.tyre_elasticity}')
-    if not 0.0 <= imp.ground_absorption <= 1.0:
-        _fail(path, 'impact.ground_absorption', f'must be within [0, 1], got {imp.ground_absorption}')
-    if not (imp.rops_friction >= 0.0 and math.isfinite(imp.rops_friction)):
-        _fail(path, 'impact.rops_friction', f'must be non-negative, got {imp.rops_friction}')
+    for name in ('tyre_elasticity', 'ground_absorption', 'rops_friction'):
+        value = getattr(imp, name)
+        if not (isinstance(value, (int, float)) and math.isfinite(value)):
+            _fail(path, f'impact.{name}', f'must be a finite number, got {value!r}')
+        lo, hi, _unit = RANGES[f'impact.{name}']
+        if not lo <= value <= hi:
+            _fail(path, f'impact.{name}', f'must be within [{lo:g}, {hi:g}], got {value}')
 
 
 def tractor_from_dict(data, path='<memory>') -> Tractor:
@@ -167,6 +201,11 @@ def tractor_from_dict(data, path='<memory>') -> Tractor:
         _fail(path, 'name', 'must be a non-empty string')
     mass = _number(data, 'mass', path)
     inertia = _number(data, 'roll_inertia_cm', path)
+    gyration = math.sqrt(inertia / mass)
+    if not GYRATION_RADIUS_RANGE[0] <= gyration <= GYRATION_RADIUS_RANGE[1]:
+        _fail(path, 'roll_inertia_cm', f'{inertia:g} kg m^2 with mass {mass:g} kg is a radius of gyration of '
+                                       f'{gyration:.3g} m, outside [{GYRATION_RADIUS_RANGE[0]:g}, '
+                                       f'{GYRATION_RADIUS_RANGE[1]:g}] m')
     wheel_radius = _number(data, 'wheel_radius', path)
     track = _number(data, 'track', path)
     wheelbase = _number(data, 'wheelbase', path)

@@ -204,3 +204,62 @@ def test_with_impact_validates_overrides(tractor, coefficients, expected):
     with pytest.raises(TractorFileError) as info:
         tractor.with_impact(**coefficients)
     assert info.value.field == expected
+
+
+# ---------------------------------------------------------------- physical ranges
+# Finite values that passed the sign checks but crash or hang sweep, simulate and calibrate.
+ABSURD_CASES = [
+    ('inertia-denormal', 'roll_inertia_cm', 1e-308, 'roll_inertia_cm'),
+    ('inertia-huge', 'roll_inertia_cm', 1e300, 'roll_inertia_cm'),
+    ('inertia-for-a-toy', 'roll_inertia_cm', 1e-4, 'roll_inertia_cm'),
+    ('mass-1e-300', 'mass', 1e-300, 'mass'),
+    ('mass-1e308', 'mass', 1e308, 'mass'),
+    ('mass-in-grams', 'mass', 1478000.0, 'mass'),
+    ('wheel-radius-in-mm', 'wheel_radius', 430.0, 'wheel_radius'),
+    ('track-1e-9', 'track', 1e-9, 'track'),
+    ('wheelbase-1e300', 'wheelbase', 1e300, 'wheelbase'),
+    ('cm-height-tiny', 'cm_height', 1e-12, 'cm_height'),
+    ('reference-mass-huge', 'rops.reference_mass', 1e308, 'rops.reference_mass'),
+    ('overall-width-huge', 'rops.overall_width', 1e200, 'rops.overall_width'),
+    ('certified-energy-huge', 'rops.certified_side_energy', 1e300, 'rops.certified_side_energy'),
+    ('permissible-mass-tiny', 'rops.maximum_permissible_mass', 1e-300, 'rops.maximum_permissible_mass'),
+    ('rops-friction-1e300', 'impact.rops_friction', 1e300, 'impact.rops_friction'),
+    ('point-far-away', 'planar.rops_impact', [0.14, 1e300], 'planar.rops_impact[1]'),
+]
+
+
+@pytest.mark.parametrize('dotted, value, expected', [c[1:] for c in ABSURD_CASES],
+                         ids=[c[0] for c in ABSURD_CASES])
+def test_absurd_but_finite_value_is_outside_its_physical_range(tmp_path, dotted, value, expected):
+    path = _write(tmp_path, _mutate(_thesis_dict(), dotted, value))
+    err = _assert_named_error(path, expected)
+    assert 'range' in str(err)
+
+
+def test_every_numeric_field_has_a_physical_range():
+    from rollover_monitor.tractor import RANGES
+
+    def numeric(data, prefix=''):
+        for key, value in data.items():
+            if isinstance(value, dict):
+                yield from numeric(value, f'{prefix}{key}.')
+            elif key != 'reversible_driver_position' and key != 'name':
+                yield f'{prefix}{key}' if not prefix.startswith('planar.') else 'planar.*'
+
+    assert sorted(set(numeric(_thesis_dict())) - set(RANGES)) == []
+
+
+@pytest.mark.parametrize('command', [['simulate', '--out', '{tmp}/o'], ['sweep', '--out', '{tmp}/o'],
+                                     ['calibrate'], ['oecd']])
+def test_commands_refuse_an_absurd_tractor_with_one_line(tmp_path, command):
+    import subprocess
+    import sys
+    data = _mutate(_mutate(_thesis_dict(), 'mass', 1e308), 'rops.reference_mass', 1e308)
+    path = _write(tmp_path, data)
+    argv = [a.replace('{tmp}', str(tmp_path)) for a in command]
+    proc = subprocess.run([sys.executable, '-m', 'rollover_monitor.cli', *argv, '--tractor', str(path)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr[-500:]
+    assert 'Traceback' not in proc.stderr
+    assert proc.stderr.count('\n') == 1 and 'field "mass"' in proc.stderr
+    assert not (tmp_path / 'o').exists()
