@@ -123,3 +123,16 @@ def status_message(diag, stamp_ns) -> tuple:
 def diagnostics_message(diags, stamp_ns) -> tuple:
     return (topics.DIAGNOSTICS, topics.OUTPUT_TOPICS[topics.DIAGNOSTICS], stamp_ns,
             {'header': header(stamp_ns, ''), 'status': [status_fields(d) for d in diags]})
+
+
+def stamp_problem(sec: int, nanosec: int) -> str:
+    """'' for a usable header stamp, else why not: ``bad_stamp`` (nanosec >= 1e9, a malformed
+    builtin_interfaces/Time), ``negative_stamp`` (ROS time is never negative) or ``zero_stamp``
+    (a driver that does not stamp its messages)."""
+    if not 0 <= nanosec < 1_000_000_000:
+        return 'bad_stamp'
+    if sec < 0:
+        return 'negative_stamp'
+    if sec == 0 and nanosec == 0:
+        return 'zero_stamp'
+    return ''

@@ -287,3 +287,127 @@ def test_corrupt_chunk_replays_up_to_the_damage(tmp_path, capsys):
     assert summary['complete'] is False and summary['truncated'] is True
     assert (tmp_path / 'out' / 'report' / 'overview.png').is_file()
     assert summary['counts']['/imu/data']['messages'] > 1000          # the first chunk was replayed
+
+
+# ---------------------------------------------------------------- hostile stamps
+def _stamped(messages, header):
+    """Messages with the header stamp of each input replaced by header(i, topic, stamp) -> (sec, nsec)."""
+    import struct
+    out = []
+    for i, (topic, msgtype, s, fields) in enumerate(messages):
+        raw = bytearray(bagmsg.serialize(msgtype, fields))
+        struct.pack_into('<iI', raw, 4, *header(i, topic, s))
+        out.append((topic, msgtype, s, bytes(raw)))
+    return out
+
+
+def _standing(duration_s=4.0):
+    return synthetic.tip_messages(duration_s, profile=lambda t: (math.radians(5.0), 0.0))
+
+
+def _same(i, topic, s):
+    return s // 1_000_000_000, s % 1_000_000_000
+
+
+STAMP_CASES = {
+    # all stamps negative: a struct.error traceback on main
+    'all-negative': (lambda i, t, s: (-(s // 1_000_000_000), 5), 'negative_stamp'),
+    # every header zero (an unstamped driver): minutes on main
+    'all-zero': (lambda i, t, s: (0, 0), 'zero_stamp'),
+    # nanosec >= 1e9 on every 7th message: accepted on main
+    'nanosec-1e9': (lambda i, t, s: (s // 1_000_000_000, 1_500_000_000) if i % 7 == 0 else _same(i, t, s), 'bad_stamp'),
+    # one IMU message stamped 12 years ahead (2038): the tick loop took 113 s on main
+    'one-far-future': (lambda i, t, s: (s // 1_000_000_000 + 400_000_000, 0) if i == 101 else _same(i, t, s),
+                       'stamp_far_from_receive_time'),
+}
+
+
+@pytest.mark.parametrize('case', sorted(STAMP_CASES))
+def test_unusable_stamps_are_rejected_counted_and_quick(case, tmp_path, tractor):
+    import time
+    header, reason = STAMP_CASES[case]
+    msgs = _stamped(_standing(), header)
+    bag = synthetic.write_bag(tmp_path / 'bag', msgs)
+    cpu0 = time.process_time()
+    res = replay(bag, tmp_path / 'out', tractor=tractor)
+    cpu = time.process_time() - cpu0
+    sm = res.summary
+    assert sm['complete'] is True and sm['inputs_accounted'] is True
+    rejected = sum(c['rejected_reasons'].get(reason, 0) for c in sm['counts'].values() if c['role'] == 'input')
+    bad = sum(1 for i, m in enumerate(msgs) if header(i, m[0], m[2]) != _same(i, m[0], m[2]))
+    assert rejected == bad > 0
+    # the tick grid follows the recording (4 s / 20 ms), not the stamps
+    assert 195 <= sm['ticks'] <= 205
+    times = sm['levels']['time_in_level_s']
+    assert all(v >= 0 for v in times.values()) and sum(times.values()) <= 4.0 + 1e-6
+    assert cpu < 60          # CPU seconds, not wall time: main spent minutes stepping empty time
+    with AnyReader([bag]) as r:           # the rejected inputs are kept in the output bag
+        n_in = sum(1 for _ in r.messages())
+    with AnyReader([tmp_path / 'out' / 'output_bag']) as r:
+        kept = sum(1 for c, _, _ in r.messages() if c.topic in topics.INPUT_TOPICS)
+    assert kept == n_in
+
+
+def test_frozen_and_reversed_stamps_are_counted_and_add_no_time(tmp_path, tractor):
+    frozen_from = 150
+
+    def header(i, topic, s):
+        if topic == topics.IMU and i > frozen_from:
+            return (T0 + 1_000_000_000) // 1_000_000_000, 0      # a stuck driver re-sending 1.0 s
+        return _same(i, topic, s)
+
+    msgs = _stamped(_standing(), header)
+    res = replay(synthetic.write_bag(tmp_path / 'bag', msgs), tmp_path / 'out', tractor=tractor)
+    sm = res.summary
+    stuck = sum(1 for i, m in enumerate(msgs) if m[0] == topics.IMU and i > frozen_from) - 1
+    assert sm['counts']['/imu/data']['out_of_order'] >= stuck
+    times = sm['levels']['time_in_level_s']
+    assert all(v >= 0 for v in times.values())
+    assert sum(times.values()) <= 4.0 + 1e-6
+
+
+def test_diagnostics_schedule_does_not_step_through_empty_time(tractor):
+    import time
+
+    from rollover_monitor.monitor import Monitor
+    from rollover_monitor.recordings.schedule import OutputSchedule
+    from rollover_monitor.settings import build_settings, defaults
+    mon = Monitor(tractor, build_settings(defaults()))
+    sch = OutputSchedule(mon, 1.0)
+    cpu0 = time.process_time()
+    sch.after_tick(mon.tick(T0))
+    far = T0 + 400_000_000 * 1_000_000_000 + 123
+    sch.after_tick(mon.tick(far))
+    assert sch.next_diag_ns == T0 + 400_000_001 * 1_000_000_000
+    assert time.process_time() - cpu0 < 10
+
+
+def test_sqlite_bag_with_its_topics_table_emptied_is_not_complete(tmp_path, capsys):
+    import sqlite3
+    bag = synthetic.write_bag(tmp_path / 'sq', _standing(2.0), storage='sqlite3')
+    db = next(bag.glob('*.db3'))
+    con = sqlite3.connect(db)
+    total = con.execute('SELECT COUNT(*) FROM messages').fetchone()[0]
+    con.execute('DELETE FROM topics')
+    con.commit()
+    con.close()
+    code = cli.main(['replay', str(bag), '--out', str(tmp_path / 'out'), '--quiet'])
+    err = capsys.readouterr().err
+    assert code == 2 and f'holds {total} messages, 0 could be read' in err
+    sm = json.loads((tmp_path / 'out' / 'summary.json').read_text())
+    assert sm['complete'] is False
+
+
+def test_mcap_data_area_corruption_that_loses_messages_is_not_complete(tmp_path, tractor):
+    """Zeroed bytes inside an uncompressed chunk: rosbags skips the broken records silently."""
+    bag = synthetic.write_bag(tmp_path / 'bag', _standing(3.0))
+    mcap = next(bag.glob('*.mcap'))
+    data = bytearray(mcap.read_bytes())
+    mid = len(data) // 2
+    data[mid:mid + 3000] = bytes(3000)
+    mcap.write_bytes(bytes(data))
+    with pytest.raises(DamagedRecordingError) as info:
+        replay(bag, tmp_path / 'out', tractor=tractor)
+    sm = info.value.result.summary
+    assert sm['complete'] is False
+    assert sm['recording']['messages_replayed'] < sm['recording']['messages_in_index']

@@ -208,6 +208,26 @@ class BagReader:
                 f'{self.storage_file}: damaged {self.storage} bag after {self.messages_read} messages: '
                 f'{str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__}',
                 path=self.storage_file, messages_read=self.messages_read) from None
+        expected = self.expected_messages()
+        if expected is not None and self.messages_read < expected:
+            # Messages the storage holds but the reader could not deliver: rows whose topic is
+            # gone (an emptied sqlite topics table), chunks that decode to fewer records.
+            raise DamagedRecordingError(
+                f'{self.storage_file}: damaged {self.storage} bag: it holds {expected} messages, '
+                f'{self.messages_read} could be read', path=self.storage_file, messages_read=self.messages_read)
+
+    def expected_messages(self) -> int | None:
+        """How many messages the bag says it holds: its index (metadata / mcap statistics) and, for
+        sqlite3, the rows of the messages table; the largest of what is known."""
+        known = [self.message_count] if self.message_count is not None else []
+        if self.storage == 'sqlite3':
+            known += _sqlite_rows(self._storage_files())
+        return max(known) if known else None
+
+    def _storage_files(self) -> list:
+        if self.path.is_dir():
+            return sorted(self.path.glob('*.db3' if self.storage == 'sqlite3' else '*.mcap'))
+        return [self.path]
 
     def deserialize(self, raw, msgtype):
         if self._reader is not None:
@@ -227,6 +247,22 @@ class BagReader:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _sqlite_rows(files) -> list:
+    """[total rows of the messages tables] of sqlite3 storage files ([] when one cannot be read)."""
+    import sqlite3
+    total = 0
+    for f in files:
+        try:
+            con = sqlite3.connect(f'file:{f}?mode=ro', uri=True)
+            try:
+                total += int(con.execute('SELECT COUNT(*) FROM messages').fetchone()[0])
+            finally:
+                con.close()
+        except sqlite3.Error:
+            return []
+    return [total]
 
 
 def is_bag_dir(path: Path) -> bool:

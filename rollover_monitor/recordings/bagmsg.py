@@ -227,6 +227,13 @@ def header_stamp_ns(raw) -> int | None:
     return sec * 1_000_000_000 + nsec
 
 
+def header_stamp_parts(raw) -> tuple[int, int] | None:
+    """(sec, nanosec) of a CDR message whose first field is a std_msgs/Header, as stored."""
+    if len(raw) < 12:
+        return None
+    return struct.unpack_from('<iI' if raw[1] == 1 else '>iI', raw, 4)
+
+
 def with_header_stamp(raw, stamp_ns: int) -> bytes:
     """A copy of CDR bytes with the std_msgs/Header stamp replaced (same length, same layout)."""
     out = bytearray(raw)

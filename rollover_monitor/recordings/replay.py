@@ -47,6 +47,10 @@ from rollover_monitor.recordings.summary import build_summary, write_summary
 from rollover_monitor.settings import build_settings, defaults
 
 MAX_TICK_GAP_S = 10.0
+#: an input whose header stamp is further than this from its bag receive time is rejected
+#: (``stamp_far_from_receive_time``) and ordered by its receive time: one message stamped years
+#: ahead must not drag the tick grid or the filter there
+KEY_WINDOW_S = 5.0
 MAX_EXAMPLES = 5
 INPUT_KINDS = conversions.TOPIC_KINDS       # the node's: imu, slope, wheel_speed, ground_speed
 RECORDED_PREFIX = '/recorded'
@@ -183,18 +187,32 @@ class Replayer:
 
     # ------------------------------------------------------------ streams
     def _bag_events(self, reader: BagReader, can_log: bool):
-        """(key, 0, seq, kind, BagMessage) in bag order; kind None = pass through."""
+        """(key, 0, seq, kind, BagMessage) in bag order; kind None = pass through, 'bad_stamp' =
+        an input whose header stamp is unusable (item: (kind, problem, BagMessage))."""
         seq = 0
+        window = int(KEY_WINDOW_S * 1e9)
         for m in reader.messages():
             kind = INPUT_KINDS.get(m.topic)
             if kind is not None and can_log and kind != 'imu':
                 kind = None
             key = m.log_ns
-            if kind is not None:
-                s = bagmsg.header_stamp_ns(m.raw)
-                if s is not None:
-                    key = s
             seq += 1
+            if kind is not None:
+                parts = bagmsg.header_stamp_parts(m.raw)
+                if parts is not None:
+                    problem = conversions.stamp_problem(*parts)
+                    if problem:
+                        yield (key, 0, seq, 'bad_stamp', (kind, problem, m))
+                        continue
+                    s = parts[0] * 1_000_000_000 + parts[1]
+                    if abs(s - m.log_ns) > window:
+                        self.stamps_far += 1
+                        if len(self.stamps_far_examples) < MAX_EXAMPLES:
+                            self.stamps_far_examples.append({'topic': m.topic, 'stamp_ns': s, 'receive_ns': m.log_ns,
+                                                             'offset_s': (s - m.log_ns) * 1e-9})
+                        yield (key, 0, seq, 'bad_stamp', (kind, 'stamp_far_from_receive_time', m))
+                        continue
+                    key = s
             yield (key, 0, seq, kind, m)
 
     def _can_events(self, frames, decoder):
@@ -234,6 +252,8 @@ class Replayer:
         self.time_jumps = []
         self.level_events = []
         self.can_frames = 0
+        self.stamps_far = 0
+        self.stamps_far_examples = []
         self.first_key = None
         self.last_key = None
         self.clock = None
@@ -277,6 +297,8 @@ class Replayer:
                 self._advance(key)
                 if kind == 'can':
                     self._can_input(*item)
+                elif kind == 'bad_stamp':
+                    self._bad_stamp_input(*item)
                 elif kind is None:
                     self._pass_through(item)
                 else:
@@ -440,6 +462,15 @@ class Replayer:
             tc.reject('undecodable')
             return
         self._feed(kind, msg, tc)
+
+    def _bad_stamp_input(self, kind, problem, m):
+        """An input with an unusable header stamp: kept in the output bag, counted, not fed."""
+        tc = self.counts[m.topic]
+        self.writer.write(m.topic, m.msgtype, m.log_ns, m.raw, m.info)
+        if self.blackbox is not None:
+            self.blackbox.add(m.topic, m.msgtype, m.log_ns, m.raw)
+        tc.messages += 1
+        tc.reject(problem)
 
     def _can_input(self, topic, msgtype, stamp, fields, frame_stamp):
         tc = self.can_counts[topic]

@@ -83,6 +83,7 @@ class OutputSchedule:
         if due:
             if self.next_diag_ns is None:
                 self.next_diag_ns = out.stamp_ns
-            while self.next_diag_ns <= out.stamp_ns:
-                self.next_diag_ns += self.diag_period_ns
+            if self.next_diag_ns <= out.stamp_ns:     # next period after now, without stepping empty time
+                periods = (out.stamp_ns - self.next_diag_ns) // self.diag_period_ns + 1
+                self.next_diag_ns += periods * self.diag_period_ns
         return msgs

@@ -69,7 +69,9 @@ def build_summary(rp, reader, bag_path, can_name, decoder, error, out_dir, bb_pa
         first.setdefault(ev['to'], rel_s(ev['stamp_ns']))
     time_in = {lvl.name: 0.0 for lvl in Level}
     if len(t) > 1:
-        dt = np.diff(t) * 1e-9
+        # Outputs carry the stamps of their inputs; a stamp that steps back (or repeats) adds no
+        # time: integrate over the running maximum, which follows the tick grid.
+        dt = np.diff(np.maximum.accumulate(t)) * 1e-9
         for lvl in Level:
             time_in[lvl.name] = float(dt[lv[:-1] == int(lvl)].sum())
     risk_levels = [int(x) for x in lv if int(x) != int(Level.SENSOR_FAULT)]
@@ -138,6 +140,8 @@ def build_summary(rp, reader, bag_path, can_name, decoder, error, out_dir, bb_pa
         'can': can,
         'inputs_accounted': accounted,
         'out_of_order': {'count': ooo, 'examples': rp.out_of_order_examples},
+        'stamps_far_from_receive_time': {'count': getattr(rp, 'stamps_far', 0),
+                                         'examples': getattr(rp, 'stamps_far_examples', [])},
         'filter_resets': resets,
         'time_jumps': [{'from_s': rel_s(a), 'to_s': rel_s(b)} for a, b in rp.time_jumps],
         'monitor_inputs': rp.monitor.counts(),
@@ -201,6 +205,10 @@ def summary_text(sm: dict, limit_changes: int | None = None) -> str:
     ooo = sm['out_of_order']
     lines.append(f'out-of-order stamps: {ooo["count"]}' + ''.join(
         f'; {e["topic"]} #{e["index"]} steps {e["step_s"]:+.3f} s' for e in ooo['examples'][:3]))
+    far = sm.get('stamps_far_from_receive_time') or {'count': 0, 'examples': []}
+    if far['count']:
+        lines.append(f'stamps far from their receive time (ordered by receive time): {far["count"]}' + ''.join(
+            f'; {e["topic"]} {e["offset_s"]:+.3g} s' for e in far['examples'][:3]))
     fr = sm['filter_resets']
     lines.append(f'filter resets: {fr["total"]} (stamps backwards {fr["time_backwards"]}, gaps {fr["time_gap"]}, '
                  f'numerical {fr["numerical"]})')
