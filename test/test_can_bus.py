@@ -181,9 +181,8 @@ def test_asc_written_by_logger_reads_back_in_order(tmp_path):
     assert list(read_log(path)) == FRAMES          # absolute stamps, exact to the microsecond
     relative = list(read_log(path, asc_relative=True))
     assert [f[1:] for f in relative] == [f[1:] for f in FRAMES]
-    # relative to the measurement start, which is the millisecond at or before frame 0
-    assert [f.stamp_ns for f in relative] == [f.stamp_ns - 1_700_000_000_123_000_000
-                                              for f in FRAMES]
+    # relative to the measurement start, which is frame 0 (its microsecond)
+    assert [f.stamp_ns for f in relative] == [f.stamp_ns - FRAMES[0].stamp_ns for f in FRAMES]
 
 
 def test_hand_written_candump_with_error_and_remote_frames(tmp_path):
@@ -196,7 +195,8 @@ def test_hand_written_candump_with_error_and_remote_frames(tmp_path):
     with CanFrameSource.from_log(path) as source:
         frames = list(source)
         assert source.counters == {'frames': 2, 'error_frames': 1, 'remote_frames': 1,
-                                   'callback_errors': 0}
+                                   'callback_errors': 0, 'lines': 4, 'bad_lines': 0, 'long_lines': 0,
+                                   'bad_timestamps': 0, 'timestamp_outliers': 0, 'other_lines': 0}
     assert [(f.stamp_ns, f.arbitration_id) for f in frames] == [
         (1_700_000_100_000_000_000, 0x0CF02980), (1_700_000_100_010_000_000, 0x18FEF117)]
     values = J1939Decoder(DBC).decode_many(frames)

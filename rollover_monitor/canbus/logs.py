@@ -1,11 +1,12 @@
-"""Raw CAN logs beside a bag: write with ``can.Logger``, read back with ``can.LogReader``.
+"""Raw CAN logs beside a bag: candump ``.log`` and Vector ``.asc`` (``logfiles``), others through python-can.
 
 ``can_msgs`` cannot be published from rclpy here, so raw CAN is kept as a candump ``.log``
 (``(1700000000.123456) can0 0CF02980#...``, microsecond stamps, absolute) or a Vector ``.asc``
-(relative microsecond times after a "Begin Triggerblock" date with millisecond resolution;
-:class:`CanLogWriter` starts the measurement on a whole millisecond so that the absolute stamps
-read back exactly).
-Any other suffix python-can writes (``.blf``, ``.csv``, ``.trc``...) also works.
+(relative microsecond times after a "Begin Triggerblock" date, UTC, plus a comment with the exact
+start in ns, so that the absolute stamps read back to the microsecond on any machine). Both are
+written and read line by line by :mod:`rollover_monitor.canbus.logfiles` (bad lines counted and
+skipped). Any other suffix python-can writes (``.blf``, ``.csv``, ``.trc``...) goes through
+``can.Logger`` / ``can.LogReader``.
 """
 from __future__ import annotations
 
@@ -17,9 +18,10 @@ from typing import Iterable, Iterator
 import can
 
 from rollover_monitor.can.errors import CanSourceError
+from rollover_monitor.canbus import logfiles
 from rollover_monitor.canbus.reader import CanFrame, CanFrameSource
 
-__all__ = ['CanLogWriter', 'read_log', 'write_log']
+__all__ = ['CanLogWriter', 'LogFrames', 'read_log', 'write_log']
 
 
 class CanLogWriter:
@@ -36,9 +38,18 @@ class CanLogWriter:
         self.frames_written = 0
         self._lock = threading.Lock()
         self._closed = False
+        self._kind = logfiles.suffix_kind(self.path)
+        self._fh = None
+        self._asc = None
+        self._logger = None
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._logger = can.Logger(str(self.path))
+            if self._kind is not None:
+                self._fh = logfiles.open_text_writer(self.path)
+                if self._kind == 'asc':
+                    self._asc = logfiles.AscWriter(self._fh)
+            else:
+                self._logger = can.Logger(str(self.path))
         except Exception as exc:  # noqa: BLE001 - ValueError for an unknown suffix, OSError
             raise CanSourceError(f'cannot write CAN log {self.path}: {type(exc).__name__}: {exc}',
                                  path=str(self.path)) from exc
@@ -46,18 +57,21 @@ class CanLogWriter:
     def write(self, stamp_ns: int, arbitration_id: int, data: bytes,
               is_extended: bool = True) -> None:
         """Log one data frame stamped ``stamp_ns`` (ns since the epoch, or since any origin)."""
-        msg = can.Message(timestamp=stamp_ns / 1e9, arbitration_id=int(arbitration_id),
-                          data=bytes(data), is_extended_id=bool(is_extended),
-                          channel=self.channel)
+        frame = (int(stamp_ns), int(arbitration_id), bytes(data), bool(is_extended))
         with self._lock:
             if self._closed:
                 raise CanSourceError(f'CAN log {self.path} is closed', path=str(self.path))
-            if self.frames_written == 0 and isinstance(self._logger, can.ASCWriter):
-                # The "Begin Triggerblock" date has millisecond resolution: start the
-                # measurement on the millisecond at or before the first frame, so that
-                # base + relative time gives the absolute stamps back to the microsecond.
-                self._logger.log_event('Start of measurement', (stamp_ns // 1_000_000) / 1e3)
-            self._logger.on_message_received(msg)
+            try:
+                if self._asc is not None:
+                    self._asc.write(frame)
+                elif self._fh is not None:
+                    logfiles.write_candump_line(self._fh, frame, self.channel)
+                else:
+                    self._logger.on_message_received(can.Message(
+                        timestamp=stamp_ns / 1e9, arbitration_id=frame[1], data=frame[2],
+                        is_extended_id=frame[3], channel=self.channel))
+            except (ValueError, OSError) as exc:
+                raise CanSourceError(f'cannot write CAN log {self.path}: {exc}', path=str(self.path)) from exc
             self.frames_written += 1
 
     def write_frame(self, frame: CanFrame | tuple[int, int, bytes, bool]) -> None:
@@ -70,7 +84,12 @@ class CanLogWriter:
             if self._closed:
                 return
             self._closed = True
-            self._logger.stop()
+            if self._fh is not None:
+                if self._asc is not None:
+                    self._asc.close()
+                self._fh.close()
+            else:
+                self._logger.stop()
 
     def __enter__(self) -> 'CanLogWriter':
         """Context manager: closes on exit."""
@@ -91,7 +110,22 @@ def write_log(path: str | os.PathLike,
         return writer.frames_written
 
 
-def read_log(path: str | os.PathLike, *, asc_relative: bool = False) -> Iterator[CanFrame]:
-    """Frames of a CAN log in file order, as fast as possible (see :class:`CanFrameSource`)."""
-    with CanFrameSource.from_log(path, asc_relative=asc_relative) as source:
-        yield from source
+class LogFrames:
+    """Frames of a CAN log in file order, as fast as possible; ``counters`` fills while iterating
+    (lines, frames, error / remote frames, bad lines and timestamps: see ``logfiles``)."""
+
+    def __init__(self, path: str | os.PathLike, *, asc_relative: bool = False) -> None:
+        self.path = Path(path)
+        self.asc_relative = asc_relative
+        self.counters: dict[str, int] = {}
+        self._source = CanFrameSource.from_log(path, asc_relative=asc_relative)   # opens now: errors here
+        self.counters = self._source.counters
+
+    def __iter__(self) -> Iterator[CanFrame]:
+        with self._source as source:
+            yield from source
+
+
+def read_log(path: str | os.PathLike, *, asc_relative: bool = False) -> LogFrames:
+    """Frames of a CAN log in file order (an iterable with ``.counters``; see :class:`LogFrames`)."""
+    return LogFrames(path, asc_relative=asc_relative)

@@ -25,6 +25,7 @@ from typing import Any, Callable, Iterator, NamedTuple
 import can
 
 from rollover_monitor.can.errors import CanSourceError
+from rollover_monitor.canbus import logfiles
 
 __all__ = ['CanFrame', 'CanFrameSource', 'CanSourceError', 'FrameCallback']
 
@@ -42,7 +43,7 @@ class CanFrame(NamedTuple):
 
 FrameCallback = Callable[[int, int, bytes, bool], Any]
 
-#: Counter names of :attr:`CanFrameSource.counters`.
+#: Counter names of :attr:`CanFrameSource.counters` (a log adds the line counters of ``logfiles``).
 SOURCE_COUNTER_NAMES = ('frames', 'error_frames', 'remote_frames', 'callback_errors')
 
 
@@ -101,6 +102,8 @@ class CanFrameSource:
         self._closed = False
         self._bus: can.BusABC | None = None
         self._reader: Any = None
+        self._own_format: str | None = None
+        self._asc_relative = False
         if self.path is not None:
             self._open_log(asc_relative)
         else:
@@ -137,6 +140,17 @@ class CanFrameSource:
         assert path is not None
         if not path.is_file():
             raise CanSourceError(f'CAN log not found: {path}', path=str(path))
+        self._own_format = logfiles.suffix_kind(path)
+        if self._own_format is not None:
+            # candump .log and .asc: streamed here, bad lines skipped and counted (logfiles)
+            try:
+                with open(path, 'rb'):
+                    pass
+            except OSError as exc:
+                raise CanSourceError(f'cannot open CAN log {path}: {exc.strerror or exc}', path=str(path)) from exc
+            self.counters.update(logfiles.new_counters())
+            self._asc_relative = asc_relative
+            return
         kwargs: dict[str, Any] = {}
         if path.suffix.lower() == '.asc':
             kwargs['relative_timestamp'] = asc_relative
@@ -194,16 +208,24 @@ class CanFrameSource:
             if frame is not None:
                 yield frame
 
+    def _log_records(self) -> Iterator[tuple[float, Any]]:
+        """(timestamp s, CanFrame or python-can Message) of the log, in file order."""
+        if self._own_format is not None:
+            for f in logfiles.iter_log_frames(self.path, self.counters, asc_relative=self._asc_relative):
+                yield f.stamp_ns * 1e-9, CanFrame(*f)
+            return
+        for msg in self._reader:
+            yield (msg.timestamp or 0.0), msg
+
     def _iter_log(self) -> Iterator[CanFrame]:
         t_start: float | None = None
         log_start: float | None = None
         t_skipped = 0.0
         try:
-            for msg in self._reader:
+            for stamp, msg in self._log_records():
                 if self._stop.is_set():
                     return
                 if self.realtime:
-                    stamp = msg.timestamp or 0.0
                     now = time.perf_counter()
                     if t_start is None:
                         t_start, log_start = now, stamp
@@ -212,8 +234,13 @@ class CanFrameSource:
                     if wait > self.max_gap_s:
                         t_skipped += wait - self.max_gap_s
                         wait = self.max_gap_s
+                    if wait < -self.max_gap_s:        # the log's clock stepped back: follow it
+                        t_start, log_start, t_skipped = now, stamp, 0.0
                     if wait > 1e-4 and self._stop.wait(wait):
                         return
+                if isinstance(msg, CanFrame):
+                    yield msg
+                    continue
                 frame = self._convert(msg, live=False)
                 if frame is not None:
                     yield frame

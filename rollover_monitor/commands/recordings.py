@@ -75,12 +75,12 @@ def _tractor(args, values):
 
 
 def _can_frames(path):
-    """Frames of a CAN log through the canbus shell; CAN errors become RecordingError."""
+    """Frames of a CAN log through the canbus shell (an iterable with ``.counters``, opened now)."""
     from rollover_monitor.can.errors import CanError
     from rollover_monitor.canbus.logs import read_log
     from rollover_monitor.recordings.errors import RecordingError
     try:
-        yield from read_log(path)
+        return read_log(path)
     except CanError as exc:
         raise RecordingError(str(exc), path=path) from None
 

@@ -217,7 +217,16 @@ class Replayer:
 
     def _can_events(self, frames, decoder):
         seq = 0
-        for frame in frames:
+        it = iter(frames)
+        while True:
+            try:
+                frame = next(it, None)
+            except Exception as exc:  # noqa: BLE001 - CanSourceError, OSError: the log, not the bag
+                # The CAN log stops here and the bag goes on; reported as damage of the CAN log.
+                self.can_error = f'{type(exc).__name__}: {exc}'
+                return
+            if frame is None:
+                return
             stamp, arb, data, ext = frame[0], frame[1], frame[2], frame[3]
             self.can_frames += 1
             values = decoder.decode(stamp, arb, data, ext)
@@ -254,6 +263,8 @@ class Replayer:
         self.can_frames = 0
         self.stamps_far = 0
         self.stamps_far_examples = []
+        self.can_error = None
+        self.can_log_counters = getattr(can_frames, 'counters', None)
         self.first_key = None
         self.last_key = None
         self.clock = None
@@ -324,6 +335,10 @@ class Replayer:
                 bar.update(pending)
                 bar.close()
             reader.close()
+        if error is None and self.can_error is not None:
+            error = DamagedRecordingError(f'{can_name or "CAN log"}: cannot be read after {self.can_frames} frames '
+                                          f'({self.can_error}); the bag was replayed to its end', path=can_name,
+                                          messages_read=self.messages)
         self._final_tick()
         self.writer.close()
         bb_paths = self.blackbox.flush() if self.blackbox else []

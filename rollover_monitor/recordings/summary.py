@@ -91,7 +91,7 @@ def build_summary(rp, reader, bag_path, can_name, decoder, error, out_dir, bb_pa
     counts = {k: v.as_dict() for k, v in sorted(rp.counts.items())}
     can = None
     if can_name is not None or rp.can_counts:
-        can = {'log': can_name, 'frames': rp.can_frames,
+        can = {'log': can_name, 'frames': rp.can_frames, 'log_lines': getattr(rp, 'can_log_counters', None),
                'decoder': dict(decoder.counters) if decoder is not None else {},
                'topics': {k: v.as_dict() for k, v in sorted(rp.can_counts.items())}}
     all_inputs = [v for v in list(rp.counts.values()) + list(rp.can_counts.values()) if v.role == 'input']
@@ -197,6 +197,12 @@ def summary_text(sm: dict, limit_changes: int | None = None) -> str:
                 line += f'  [{c["source"]}]' if c['source'] != 'bag' else ''
                 line += f'; {c["out_of_order"]} out of order' if c['out_of_order'] else ''
                 lines.append(line)
+    log_lines = (sm.get('can') or {}).get('log_lines')
+    if log_lines and 'lines' in log_lines:
+        parts = ('frames', 'error_frames', 'remote_frames', 'bad_lines', 'bad_timestamps', 'timestamp_outliers',
+                 'other_lines')
+        lines.append(f'CAN log lines: {log_lines["lines"]} = ' + ' + '.join(
+            f'{log_lines.get(k, 0)} {k.replace("_", " ")}' for k in parts))
     passed = {k: c for k, c in sm['counts'].items() if c['role'] != 'input'}
     if passed:
         lines.append('passed through: ' + ', '.join(

@@ -14,7 +14,8 @@ the CAN stamps are then on the same time base, live, in sim time and when a CAN 
 another day is replayed.
 
 A bus or log that cannot be opened (or that fails later) is an ERROR diagnostic; the node keeps
-running and retries every ``RETRY_S`` seconds of steady time (a finished log is not reopened).
+running and retries every ``RETRY_S`` seconds of steady time. A log is opened once: a finished
+or failed log is never reopened (its frames would be published again as fresh).
 """
 from __future__ import annotations
 
@@ -31,7 +32,8 @@ SILENT_WARN_S = 1.0         # no frame at all for this long: WARN
 #: decoder counters shown in the diagnostic, in this order
 DECODER_KEYS = ('frames', 'decoded', 'values', 'unknown_id', 'malformed', 'not_available', 'error_flag',
                 'out_of_range', 'non_extended', 'direction_unknown')
-SOURCE_KEYS = ('error_frames', 'remote_frames', 'callback_errors')
+SOURCE_KEYS = ('error_frames', 'remote_frames', 'callback_errors', 'lines', 'bad_lines', 'bad_timestamps',
+               'timestamp_outliers')
 
 
 class CanInput:
@@ -96,6 +98,11 @@ class CanInput:
 
     def _retry_open(self):
         if self._closed or self.state not in ('cannot open', 'failed'):
+            return
+        if self.log_file and self.opened:
+            # A log that was opened is never read again from its start: that would publish its
+            # first frames as fresh. A bad line does not end it (it is skipped and counted); a
+            # read error does, and stays an ERROR with its reason.
             return
         if self.source is not None:
             self.source.close()
