@@ -224,3 +224,21 @@ def test_write_log_then_read_log_candump_is_exact(tmp_path):
     path = tmp_path / 'x.log'
     assert write_log(path, frames) == 50
     assert list(read_log(path)) == frames
+
+
+@pytest.mark.parametrize('block', [1, 7, 64, 1 << 20])
+def test_lines_split_across_read_blocks_read_the_same(tmp_path, monkeypatch, block):
+    from rollover_monitor.canbus import logfiles
+    good = _good(40)
+    lines = [_line(f) for f in good]
+    lines.insert(7, '(1700000100.070000) can0 0CF02980#' + 'AB' * 3000 + '\n')      # > MAX_LINE
+    lines.insert(20, '\n')
+    text = ''.join(lines) + _line(_good(1, t0=T0 + 10**9)[0]).rstrip('\n')        # no final newline
+    path = tmp_path / 'bus.log'
+    path.write_text(text)
+    monkeypatch.setattr(logfiles, '_BLOCK', block)
+    frames = read_log(path)
+    assert list(frames) == good + _good(1, t0=T0 + 10**9)
+    c = frames.counters
+    assert c['lines'] == 43 and c['long_lines'] == 1 and c['bad_lines'] == 1 and c['other_lines'] == 1
+    assert _accounted(c)

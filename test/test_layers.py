@@ -66,3 +66,39 @@ def test_core_imports_no_ros_bag_or_can_bus_library():
                 if target.split('.')[0] in SHELL_LIBRARIES:
                     bad.append(f'{name} imports {target}')
     assert bad == []
+
+
+BLOCKED_AT_RUN_TIME = ('can', 'rclpy', 'rosbags', 'cantools', 'ament_index_python', 'sensor_msgs', 'std_msgs',
+                       'geometry_msgs', 'diagnostic_msgs', 'rcl_interfaces')
+
+
+def test_core_imports_and_runs_with_ros_bag_and_can_libraries_blocked():
+    """Not only the import statements: every core module is imported, and a monitor run on the
+    thesis tractor, in a process where these libraries cannot be imported at all."""
+    import subprocess
+    import sys
+    core = sorted(name for name, _ in modules() if floor(name) is not None and floor(name) < 4)
+    code = f'''
+import sys
+class Blocker:
+    def find_spec(self, name, path=None, target=None):
+        if name.split('.')[0] in {BLOCKED_AT_RUN_TIME!r}:
+            raise ImportError('blocked: ' + name)
+sys.meta_path.insert(0, Blocker())
+import importlib
+for m in {core!r}:
+    importlib.import_module(m)
+from rollover_monitor.monitor import Monitor
+from rollover_monitor.estimation.samples import ImuSample
+from rollover_monitor.settings import build_settings, defaults
+from rollover_monitor.tractor import load_tractor
+from rollover_monitor.paths import default_tractor_file
+m = Monitor(load_tractor(default_tractor_file()), build_settings(defaults()))
+for i in range(50):
+    out = m.update_imu(ImuSample(stamp_ns=10**18 + i * 5_000_000, gyro=(0.0, 0.0, 0.0), accel=(0.0, 0.0, 9.81)))
+leaked = sorted({{n.split('.')[0] for n in sys.modules}} & set({BLOCKED_AT_RUN_TIME!r}))
+print('ok', len({core!r}), leaked)
+'''
+    proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.split()[0] == 'ok' and proc.stdout.strip().endswith('[]'), proc.stdout

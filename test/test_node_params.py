@@ -187,7 +187,7 @@ def test_bad_parameter_value_stops_startup_with_a_message():
      "unknown parameter 'thresholds.caution_margin_dg'"),
     ('rollover_monitor:\n  ros__parameters:\n    thresholds:\n      caution_margin_deg: 300.0\n',
      'thresholds.caution_margin_deg'),
-    ('rollover_monitor: [\n', 'bad --ros-args or --params-file'),
+    ('rollover_monitor: [\n', 'not valid YAML'),      # read by the bounded YAML reader before rcl
 ])
 def test_bad_params_file_stops_the_start_with_a_named_error(tmp_path, content, expect):
     """A typo, an out-of-range value or an unparseable file: exit code 2, a message naming it, no traceback."""

@@ -194,22 +194,6 @@ def test_fast_serialisers_match_rosbags():
     assert math.isnan(bagmsg.deserialize(nan, 'std_msgs/msg/Float64').data)
 
 
-def test_fast_mcap_writer_writes_the_same_bytes(tmp_path):
-    msgs = synthetic.tip_messages(2.0)
-    for fast in (True, False):
-        w = BagWriter(tmp_path / str(fast) / 'bag', 'mcap', fast=fast)
-        for topic, msgtype, t, fields in msgs * 40:          # > 1 MiB: several chunks
-            w.write(topic, msgtype, t, bagmsg.serialize(msgtype, fields))
-        w.close()
-    a = (tmp_path / 'True' / 'bag' / 'bag.mcap').read_bytes()
-    b = (tmp_path / 'False' / 'bag' / 'bag.mcap').read_bytes()
-    assert len(a) > 3 * 2**20 and a == b
-    assert (tmp_path / 'True' / 'bag' / 'metadata.yaml').read_text() == \
-        (tmp_path / 'False' / 'bag' / 'metadata.yaml').read_text()
-    with BagReader(tmp_path / 'True' / 'bag') as r:
-        assert r.message_count == len(msgs) * 40
-
-
 def test_builder_fills_defaults_and_nests():
     imu = bagmsg.build('sensor_msgs/msg/Imu', {'header': {'stamp': {'sec': 3}}, 'linear_acceleration': {'z': 9.8}})
     assert imu.header.stamp.sec == 3 and imu.header.frame_id == '' and imu.linear_acceleration.z == 9.8

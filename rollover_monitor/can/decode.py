@@ -29,8 +29,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Mapping
 
-import cantools
-
 from rollover_monitor.can.errors import CanDecodeError
 
 DBC_FILE_NAME = 'j1939_rollover.dbc'
@@ -227,8 +225,18 @@ def default_dbc_path() -> Path:
         'set ROLLOVER_MONITOR_DBC', path=str(candidates[0]))
 
 
-def load_database(dbc_path: str | os.PathLike | None = None) -> cantools.database.can.Database:
-    """Load the DBC with the J1939 PGN mask, so that any priority and source address match."""
+def load_database(dbc_path: str | os.PathLike | None = None):
+    """Load the DBC with the J1939 PGN mask, so that any priority and source address match.
+
+    cantools is imported here, not with the module: its package imports python-can (for its
+    tester), so building a decoder is where the CAN layer needs python-can installed; importing
+    this module (or anything of the core) does not.
+    """
+    try:
+        import cantools
+    except ImportError as exc:
+        raise CanDecodeError(f'cannot load a DBC: cantools (and the python-can it imports) is not installed: '
+                             f'{exc}') from None
     path = Path(dbc_path) if dbc_path is not None else default_dbc_path()
     try:
         db = cantools.database.load_file(str(path), frame_id_mask=PGN_FRAME_ID_MASK)

@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import IO, Iterator, NamedTuple
 
 MAX_LINE = 4096                 # a CAN line is < 100 bytes (CAN FD: < 300)
+_BLOCK = 1 << 20
 JUMP_S = 3600.0
 _MAX_SEC = 9_200_000_000        # int64 nanoseconds end in 2262
 _CAN_ERR_FLAG = 0x20000000
@@ -54,8 +55,8 @@ _DATE = re.compile(r'(?:\w+\s+)?(\w+)\s+(\d{1,2})\s+(\d{1,2}):(\d{2}):(\d{2})(?:
                    re.IGNORECASE)
 
 
-class LogFrame(NamedTuple):
-    """A data frame of a log: stamp in ns (from the text, exact), id, data, 29-bit id."""
+class CanFrame(NamedTuple):
+    """One CAN data frame as plain values (the decoder's input); from a log: stamp exact to the text."""
 
     stamp_ns: int
     arbitration_id: int
@@ -74,23 +75,56 @@ def suffix_kind(path) -> str | None:
 
 # ------------------------------------------------------------------------------ lines
 def _lines(fh: IO[bytes], counters: dict) -> Iterator[str | None]:
-    """Decoded lines (None for a line too long or not text: already counted as bad)."""
-    limit = MAX_LINE + 1
+    """Decoded lines (None for a line too long or not text: counted as bad by the caller).
+
+    Read in blocks of ``_BLOCK`` bytes and split; at most ``MAX_LINE`` bytes of an unfinished line
+    are kept, the rest of a longer line is skipped as it streams past.
+    """
+    pending = b''
+    skipping = False
     while True:
-        raw = fh.readline(limit)
-        if not raw:
-            return
-        counters['lines'] += 1
-        if len(raw) == limit and not raw.endswith(b'\n'):
-            counters['long_lines'] += 1
-            while True:                       # skip the rest of it, a block at a time
-                more = fh.readline(1 << 16)
-                if not more or more.endswith(b'\n'):
-                    break
-            yield None
+        block = fh.read(_BLOCK)
+        if not block:
+            break
+        parts = block.split(b'\n')
+        last = parts.pop()                    # unfinished (or b'' after a final newline)
+        if parts:
+            first = parts[0]
+            if skipping:
+                parts[0] = None               # the end of the long line
+                skipping = False
+            elif pending:
+                parts[0] = pending + first
+                if len(parts[0]) > MAX_LINE:
+                    parts[0] = None
+        elif not skipping:
+            pending += last
+            if len(pending) > MAX_LINE:
+                skipping, pending = True, b''
             continue
+        else:
+            continue
+        for raw in parts:
+            counters['lines'] += 1
+            if raw is None or len(raw) > MAX_LINE:
+                counters['long_lines'] += 1
+                yield None
+                continue
+            try:
+                yield raw.decode('ascii')
+            except UnicodeDecodeError:
+                yield None
+        pending = last
+        if len(pending) > MAX_LINE:
+            skipping, pending = True, b''
+    if skipping:
+        counters['lines'] += 1
+        counters['long_lines'] += 1
+        yield None
+    elif pending:
+        counters['lines'] += 1
         try:
-            yield raw.decode('ascii')
+            yield pending.decode('ascii')
         except UnicodeDecodeError:
             yield None
 
@@ -113,7 +147,7 @@ def _hex_bytes(text: str) -> bytes | None:
 
 
 # ------------------------------------------------------------------------------ candump
-def _candump_records(fh: IO[bytes], counters: dict) -> Iterator[LogFrame]:
+def _candump_records(fh: IO[bytes], counters: dict) -> Iterator[CanFrame]:
     """Frames of a candump -l file: ``(1747216800.003448) can0 0CF02980#C9F57CC8F57C1100 [R|T]``."""
     for line in _lines(fh, counters):
         if line is None:
@@ -148,7 +182,7 @@ def _candump_records(fh: IO[bytes], counters: dict) -> Iterator[LogFrame]:
         if data is None or (extended and can_id > _CAN_EFF_MASK) or (not extended and can_id > 0x7FF):
             counters['bad_lines'] += 1
             continue
-        yield LogFrame(stamp, can_id, data, extended)
+        yield CanFrame(stamp, can_id, data, extended)
 
 
 def write_candump_line(fh: IO[str], frame, channel: str = 'can0') -> None:
@@ -186,7 +220,7 @@ def _asc_date_ns(text: str) -> int | None:
     return sec * 1_000_000_000 + ms * 1_000_000
 
 
-def _asc_records(fh: IO[bytes], counters: dict, relative: bool = False) -> Iterator[LogFrame]:
+def _asc_records(fh: IO[bytes], counters: dict, relative: bool = False) -> Iterator[CanFrame]:
     """Frames of a Vector ASC file (classic CAN lines; CAN FD and events are counted as other)."""
     base_ns = 0
     exact_start = None
@@ -252,7 +286,7 @@ def _asc_records(fh: IO[bytes], counters: dict, relative: bool = False) -> Itera
         if stamp < 0 or stamp > _MAX_SEC * 1_000_000_000:
             counters['bad_timestamps'] += 1
             continue
-        yield LogFrame(stamp, *frame)
+        yield CanFrame(stamp, *frame)
 
 
 def _asc_time_ns(text: str) -> int | None:
@@ -341,7 +375,7 @@ class AscWriter:
 
 
 # ------------------------------------------------------------------------------ stamps
-def drop_outliers(frames: Iterator[LogFrame], counters: dict, jump_s: float = JUMP_S) -> Iterator[LogFrame]:
+def drop_outliers(frames: Iterator[CanFrame], counters: dict, jump_s: float = JUMP_S) -> Iterator[CanFrame]:
     """Drop a frame whose stamp is more than ``jump_s`` from both neighbours (one wrong value);
     a jump that the following frame confirms is a gap in the log and passes."""
     jump = int(jump_s * 1e9)
@@ -367,7 +401,7 @@ def drop_outliers(frames: Iterator[LogFrame], counters: dict, jump_s: float = JU
 
 
 def iter_log_frames(path, counters: dict | None = None, *, asc_relative: bool = False,
-                    jump_s: float = JUMP_S) -> Iterator[LogFrame]:
+                    jump_s: float = JUMP_S) -> Iterator[CanFrame]:
     """Frames of a ``.log`` / ``.asc`` file in file order; ``counters`` (see the module doc) filled."""
     counters = new_counters() if counters is None else counters
     kind = suffix_kind(path)

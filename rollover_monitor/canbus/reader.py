@@ -20,25 +20,17 @@ import os
 import threading
 import time
 from pathlib import Path
-from typing import Any, Callable, Iterator, NamedTuple
+from typing import Any, Callable, Iterator
 
 import can
 
 from rollover_monitor.can.errors import CanSourceError
 from rollover_monitor.canbus import logfiles
+from rollover_monitor.canbus.logfiles import CanFrame
 
 __all__ = ['CanFrame', 'CanFrameSource', 'CanSourceError', 'FrameCallback']
 
 _LOG = logging.getLogger(__name__)
-
-
-class CanFrame(NamedTuple):
-    """One CAN data frame as plain values (the decoder's input)."""
-
-    stamp_ns: int
-    arbitration_id: int
-    data: bytes
-    is_extended: bool
 
 
 FrameCallback = Callable[[int, int, bytes, bool], Any]
@@ -212,7 +204,7 @@ class CanFrameSource:
         """(timestamp s, CanFrame or python-can Message) of the log, in file order."""
         if self._own_format is not None:
             for f in logfiles.iter_log_frames(self.path, self.counters, asc_relative=self._asc_relative):
-                yield f.stamp_ns * 1e-9, CanFrame(*f)
+                yield f.stamp_ns * 1e-9, f
             return
         for msg in self._reader:
             yield (msg.timestamp or 0.0), msg

@@ -128,6 +128,7 @@ def cmd_make_demo(args) -> int:
     from rollover_monitor.recordings.bag import remove_bag
     from rollover_monitor.recordings.errors import RecordingError
     out = args.out
+    tractor = tractor_from(args)          # validated before anything on disk changes
     if out.exists():
         if not args.force:
             raise RecordingError(f'{out} exists; use --force to replace it', path=out)
@@ -136,7 +137,6 @@ def cmd_make_demo(args) -> int:
         can_log = out.with_name(out.name + '_can.log')
     else:
         can_log = None if str(args.can_log).lower() == 'none' else args.can_log
-    tractor = tractor_from(args)
     rec = demo.generate(tractor, demo.DemoConfig(seed=args.seed, imu_rate=args.imu_rate))
     demo.write_bag(rec, out, storage=args.storage)
     if can_log is not None:

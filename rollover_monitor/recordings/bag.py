@@ -13,7 +13,6 @@ Writing: ``BagWriter(path, storage)`` creates a rosbag2 bag (version 9) with one
 from __future__ import annotations
 
 import shutil
-import struct
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
@@ -30,7 +29,6 @@ from rollover_monitor.recordings.mcap_salvage import MAGIC, McapSalvage
 from rollover_monitor.yaml_file import YamlFileError, load_yaml_file
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
-_MCAP_MESSAGE = struct.Struct('<BQHIQQ')     # opcode 0x05, record length, channel, sequence, log time, publish time
 _SUFFIX = {'.mcap': 'mcap', '.db3': 'sqlite3'}
 METADATA_MAX_BYTES = 16 << 20      # a split bag of many files lists each with its topics
 
@@ -285,54 +283,18 @@ def remove_bag(path: Path) -> None:
     shutil.rmtree(path)
 
 
-def _fast_writer_class():
-    """rosbags' Writer with a leaner MCAP message write (same bytes: checked in the tests).
-
-    rosbags builds every message record through a BytesIO and five small writes; here one
-    struct.pack does it. Falls back to the stock writer if rosbags' internals differ.
-    """
-    try:
-        from rosbags.rosbag2.storage_mcap import McapWriter
-    except ImportError:          # pragma: no cover
-        return Writer
-
-    class FastMcapWriter(McapWriter):
-        def write(self, connection, timestamp, data):
-            if timestamp < self.message_start_time:
-                self.message_start_time = timestamp
-            if timestamp > self.message_end_time:
-                self.message_end_time = timestamp
-            self.channel_stats[connection.id] += 1
-            chunk = self.chunk
-            if timestamp < chunk.message_start_time:
-                chunk.message_start_time = timestamp
-            if timestamp > chunk.message_end_time:
-                chunk.message_end_time = timestamp
-            bio = chunk.bio
-            pos = bio.tell()
-            chunk.msgs[connection.id].append((timestamp, pos))
-            bio.write(_MCAP_MESSAGE.pack(0x05, 22 + len(data), connection.id, 0, timestamp, timestamp))
-            bio.write(data)
-            if pos + 31 + len(data) > 2**20:
-                self.close_chunk()
-
-    class FastWriter(Writer):
-        STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: FastMcapWriter}
-
-    return FastWriter
-
-
-FastWriter = _fast_writer_class()
-
-
 class BagWriter:
-    """A rosbag2 bag being written; connections are made on first use of a (topic, type).
+    """A rosbag2 bag being written through rosbags' public ``Writer``; connections are made on
+    first use of a (topic, type).
 
-    ``fast=True`` (default) writes MCAP message records with one struct.pack (see
-    ``_fast_writer_class``); the bytes are the same as rosbags' own writer gives.
+    No fast path: writing MCAP records through rosbags' ``McapWriter`` internals (as this class once
+    did) gave 0.78 M Float64 messages/s of CPU time against 0.34 M through the public ``Writer``
+    (``bench/bench_bag_writer.py``). A replay writes about ten outputs per input message and an
+    input costs about 330 us, so the private path saved under 4 %: not worth depending on rosbags'
+    private attributes.
     """
 
-    def __init__(self, path, storage: str = 'mcap', compress: bool = False, ts=None, fast: bool = True):
+    def __init__(self, path, storage: str = 'mcap', compress: bool = False, ts=None):
         if storage not in STORAGES:
             raise BagWriteError(f'unknown storage {storage!r}: choose mcap or sqlite3', path=path)
         self.path = Path(path)
@@ -343,8 +305,7 @@ class BagWriter:
         self._extra_ts = None
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            cls = FastWriter if fast else Writer
-            self._writer = cls(self.path, version=9, storage_plugin=STORAGES[storage])
+            self._writer = Writer(self.path, version=9, storage_plugin=STORAGES[storage])
             if compress and storage == 'mcap':
                 self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
             self._writer.open()
@@ -392,13 +353,10 @@ class BagWriter:
         if conn is None:
             conn = self._connection(topic, msgtype, *((info.msgdef, info.msgdef_format, info.digest) if info else ()))
         stamp_ns = int(stamp_ns)
-        wr = self._writer
-        wr.storage.write(conn, stamp_ns, raw)      # Writer.write minus its O(connections) membership check
-        wr.counts[conn.id] += 1
-        if stamp_ns < wr.min_timestamp:
-            wr.min_timestamp = stamp_ns
-        if stamp_ns > wr.max_timestamp:
-            wr.max_timestamp = stamp_ns
+        if stamp_ns < 0:
+            raise BagWriteError(f'{self.path}: {topic}: a bag time cannot be negative ({stamp_ns} ns)',
+                                path=self.path, topic=topic)
+        self._writer.write(conn, stamp_ns, raw)
         self.counts[topic] += 1
 
     def close(self) -> None:

@@ -15,6 +15,7 @@ import struct
 from functools import lru_cache
 
 import numpy as np
+from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_typestore
 
 _NUMPY = {
@@ -24,8 +25,7 @@ _NUMPY = {
 }
 _DEFAULT = {'bool': False, 'string': '', 'wstring': '', 'float32': 0.0, 'float64': 0.0}
 
-# Nodetype values of rosbags.typesys (BASE, NAME, ARRAY, SEQUENCE)
-_BASE, _NAME, _ARRAY, _SEQUENCE = 1, 2, 3, 4
+_BASE, _NAME, _ARRAY, _SEQUENCE = Nodetype.BASE, Nodetype.NAME, Nodetype.ARRAY, Nodetype.SEQUENCE
 _CDR_LE = b'\x00\x01\x00\x00'
 
 
@@ -48,7 +48,7 @@ def _base_value(kind: str, value):
 
 
 def _compile_field(ts, node, desc):
-    nodetype = int(node)
+    nodetype = Nodetype(node)
     if nodetype == _BASE:
         kind = desc[0]
         return lambda v: _base_value(kind, v)
@@ -56,7 +56,7 @@ def _compile_field(ts, node, desc):
         sub = _builder(ts, desc)
         return sub
     sub_node, length = desc
-    sub_type = int(sub_node[0])
+    sub_type = Nodetype(sub_node[0])
     if sub_type == _BASE and sub_node[1][0] in _NUMPY:
         dtype = _NUMPY[sub_node[1][0]]
         if nodetype == _ARRAY:

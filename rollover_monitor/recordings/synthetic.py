@@ -76,7 +76,7 @@ def write_bag(path, messages, storage='mcap', ts=None, extra_types=None):
         ts = get_typestore(Stores.ROS2_JAZZY)
         for name, text in extra_types.items():
             ts.register(get_types_from_msg(text, name))
-    w = BagWriter(path, storage, ts=ts, fast=False)   # the stock rosbags writer: test data is independent of ours
+    w = BagWriter(path, storage, ts=ts)      # rosbags' public Writer
     try:
         for topic, msgtype, log_ns, fields in messages:
             is_raw = isinstance(fields, (bytes, bytearray, memoryview))

@@ -30,6 +30,7 @@ class RolloverMonitorNode(Node):
     """Feeds rollover_monitor.monitor.Monitor from ROS and CAN, publishes what it says."""
 
     def __init__(self, **kwargs):
+        kwargs.setdefault('automatically_declare_parameters_from_overrides', True)   # see declare_all
         super().__init__(NODE_NAME, **kwargs)
         self.callback_errors = {}
         self._error_logged = {}

@@ -85,16 +85,24 @@ def declare_all(node) -> dict:
     of range or fails ``check_value``.
     """
     # rclpy silently ignores overrides of undeclared names: a typo in a params file would run
-    # the machine on defaults. Refuse them (use_sim_time and qos_overrides belong to rclpy).
+    # the machine on defaults. The node is made with automatically_declare_parameters_from_overrides
+    # (rclpy's public way to see every override): each override is a declared parameter here, ours
+    # are re-declared with their descriptors, anything else is refused. qos_overrides.* are refused
+    # too: the QoS of every topic is fixed (README), and replay refuses them the same way.
+    names = set(node.list_parameters([], 0).names)
     known = {p.name for p in PARAMS} | {'use_sim_time', 'start_type_description_service'}
-    unknown = sorted(n for n in getattr(node, '_parameter_overrides', {})
-                     if n not in known and not n.startswith('qos_overrides.'))
+    unknown = sorted(n for n in names if n not in known)
     if unknown:
+        qos = any(n.startswith('qos_overrides.') for n in unknown)
         raise ConfigurationError(f'unknown parameter{"s" if len(unknown) > 1 else ""} '
-                                 f'{", ".join(repr(n) for n in unknown)} (see config/monitor.yaml)')
+                                 f'{", ".join(repr(n) for n in unknown)} (see config/monitor.yaml'
+                                 + ('; QoS overrides are not supported, the QoS of each topic is fixed' if qos else '')
+                                 + ')')
     values = {}
     for p in PARAMS:
         try:
+            if node.has_parameter(p.name):
+                node.undeclare_parameter(p.name)       # declared from its override, without descriptor
             param = node.declare_parameter(p.name, p.default, descriptor(p))
         except Exception as exc:  # noqa: BLE001 - InvalidParameterTypeException, InvalidParameterValueException
             raise ConfigurationError(f'parameter "{p.name}": {type(exc).__name__}: {exc}') from None
