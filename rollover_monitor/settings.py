@@ -157,20 +157,39 @@ def load_params_file(path, node_name=NODE_NAME) -> dict:
         data = load_yaml_file(path)
     except YamlFileError as exc:
         raise SettingsError('<file>', exc.problem, str(path)) from None
-    section = None
+    # rcl's rule: every section whose name matches the node ('/**', '/*', 'rollover_monitor',
+    # '/rollover_monitor', ...) applies, in file order, a later one overriding an earlier one.
+    flat, matched = {}, False
     if isinstance(data, dict):
-        for key in (node_name, '/' + node_name, '/**'):
-            if isinstance(data.get(key), dict) and 'ros__parameters' in data[key]:
-                section = data[key]['ros__parameters']
-                break
-    if not isinstance(section, dict):
+        for key, body in data.items():
+            if isinstance(key, str) and node_matches(key, '/' + node_name.lstrip('/')) \
+                    and isinstance(body, dict) and 'ros__parameters' in body:
+                if not isinstance(body['ros__parameters'], dict):
+                    raise SettingsError('<file>', f'section "{key}": ros__parameters must be a mapping', str(path))
+                matched = True
+                flat.update(_flatten(body['ros__parameters']))
+    if not matched:
         raise SettingsError('<file>', f'no "{node_name}: ros__parameters:" section', str(path))
     values = defaults()
-    flat = _flatten(section)
     flat.pop('use_sim_time', None)
     for name, value in flat.items():
+        if name.startswith('qos_overrides.'):
+            raise SettingsError(name, 'QoS overrides are not supported: the QoS of each topic is fixed', str(path))
         values[name] = check_value(name, value, str(path))
     return values
+
+
+def node_matches(pattern: str, fqn: str) -> bool:
+    """rcl's node-name match of a params-file section: ``*`` one name token, ``**`` any number."""
+    import re
+    pattern = pattern if pattern.startswith('/') else '/' + pattern
+    regex = ''
+    for token in pattern.strip('/').split('/'):
+        if token == '**':
+            regex += '(/[^/]+)*'
+        else:
+            regex += '/' + re.escape(token).replace(r'\*', '[^/]*')
+    return re.fullmatch(regex or '/', fqn) is not None
 
 
 def params_files_in(argv) -> list:

@@ -411,3 +411,100 @@ def test_mcap_data_area_corruption_that_loses_messages_is_not_complete(tmp_path,
     sm = info.value.result.summary
     assert sm['complete'] is False
     assert sm['recording']['messages_replayed'] < sm['recording']['messages_in_index']
+
+
+# ---------------------------------------------------------------- params, output bag, split bags
+def test_params_sections_merge_in_file_order_like_rcl(tmp_path):
+    """'/**' and 'rollover_monitor:' both apply; the later section wins (rcl's rule, checked on a node)."""
+    import subprocess
+    import sys
+
+    from rollover_monitor.settings import load_params_file
+    wild = '/**:\n  ros__parameters:\n    hardware_id: wild\n    blackbox:\n      pre_s: 3.0\n'
+    own = 'rollover_monitor:\n  ros__parameters:\n    hardware_id: own\n    diagnostics:\n      period_s: 0.5\n'
+    for name, text, expected in (('wild_first', wild + own, 'own'), ('own_first', own + wild, 'wild')):
+        path = tmp_path / f'{name}.yaml'
+        path.write_text(text)
+        replay_values = load_params_file(path)
+        code = ('import json, sys, rclpy\nfrom rollover_monitor.ros.node import RolloverMonitorNode\n'
+                'rclpy.init(args=sys.argv)\nn = RolloverMonitorNode()\nprint(json.dumps(n.values))\n'
+                'n.destroy_node()\nrclpy.shutdown()\n')
+        proc = subprocess.run([sys.executable, '-c', code, '--ros-args', '--params-file', str(path),
+                               '-p', 'can.enabled:=false'], capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr[-1500:]
+        node_values = json.loads(proc.stdout.strip().splitlines()[-1])
+        node_values['can.enabled'] = replay_values['can.enabled']        # set on the command line above
+        assert replay_values['hardware_id'] == node_values['hardware_id'] == expected
+        assert replay_values['blackbox.pre_s'] == node_values['blackbox.pre_s'] == 3.0
+        assert replay_values['diagnostics.period_s'] == node_values['diagnostics.period_s'] == 0.5
+        assert replay_values == node_values
+
+
+def test_qos_overrides_are_refused_by_replay_and_node(tmp_path, capsys):
+    import subprocess
+    import sys
+    path = tmp_path / 'qos.yaml'
+    path.write_text('rollover_monitor:\n  ros__parameters:\n    qos_overrides:\n      /imu/data:\n'
+                    '        subscription:\n          reliability: reliable\n')
+    code = cli.main(['replay', str(ROOT_DEMO), '--params', str(path), '--out', str(tmp_path / 'o'), '--quiet'])
+    err = capsys.readouterr().err
+    assert code == 2 and 'QoS overrides are not supported' in err
+    proc = subprocess.run([sys.executable, '-m', 'rollover_monitor.ros.node', '--ros-args', '--params-file',
+                           str(path)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and 'QoS overrides are not supported' in proc.stderr + proc.stdout
+
+
+ROOT_DEMO = Path(__file__).resolve().parent.parent / 'bags' / 'demo'
+
+
+def test_outputs_are_logged_at_or_after_their_input_with_offered_qos(tmp_path, tractor):
+    msgs = synthetic.tip_messages(2.0)
+    late = [(t, mt, s + 3_000_000, f) for t, mt, s, f in msgs]          # received 3 ms after the stamp
+    res = replay(synthetic.write_bag(tmp_path / 'bag', late), tmp_path / 'out', tractor=tractor)
+    assert res.complete
+    with AnyReader([tmp_path / 'out' / 'output_bag']) as r:
+        last_imu_log = None
+        tilts = 0
+        for conn, log_ns, raw in r.messages():
+            if conn.topic == topics.IMU:
+                last_imu_log = log_ns
+            elif conn.topic == topics.TILT:
+                assert last_imu_log is not None and log_ns >= last_imu_log
+                tilts += 1
+        assert tilts > 100
+        qos = {c.topic: c.ext.offered_qos_profiles for c in r.connections}
+    assert qos[topics.LEVEL][0].durability.name == 'TRANSIENT_LOCAL' and qos[topics.LEVEL][0].depth == 1
+    assert qos[topics.IMU][0].reliability.name == 'BEST_EFFORT'
+    assert qos[topics.DIAGNOSTICS][0].depth == 10
+
+
+def _split_bag(tmp_path, damage_second=False):
+    """A bag directory of two mcap files without metadata.yaml (a recorder stopped before writing it)."""
+    msgs = synthetic.tip_messages(4.0)
+    half = len(msgs) // 2
+    a = synthetic.write_bag(tmp_path / 'a', msgs[:half])
+    b = synthetic.write_bag(tmp_path / 'b', msgs[half:])
+    bag = tmp_path / 'split'
+    bag.mkdir()
+    shutil.move(str(next(a.glob('*.mcap'))), bag / 'split_0.mcap')
+    second = bag / 'split_1.mcap'
+    shutil.move(str(next(b.glob('*.mcap'))), second)
+    if damage_second:
+        data = second.read_bytes()
+        second.write_bytes(data[:200])
+    return bag, msgs, half
+
+
+def test_split_bag_is_read_across_all_its_files(tmp_path, tractor):
+    bag, msgs, _ = _split_bag(tmp_path)
+    res = replay(bag, tmp_path / 'out', tractor=tractor)
+    assert res.complete and res.summary['recording']['messages_replayed'] == len(msgs)
+
+
+def test_split_bag_with_a_damaged_later_file_is_reported(tmp_path, tractor):
+    bag, msgs, half = _split_bag(tmp_path, damage_second=True)
+    with pytest.raises(DamagedRecordingError) as info:
+        replay(bag, tmp_path / 'out', tractor=tractor)
+    assert 'split_1.mcap' in str(info.value)
+    sm = info.value.result.summary
+    assert sm['complete'] is False and sm['recording']['messages_replayed'] >= half

@@ -18,10 +18,12 @@ from pathlib import Path
 from typing import Iterator
 
 from rosbags.highlevel import AnyReader
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.typesys import get_types_from_idl, get_types_from_msg
 
+from rollover_monitor import topics as topic_table
 from rollover_monitor.recordings import bagmsg
 from rollover_monitor.recordings.errors import (BagOpenError, BagWriteError, DamagedRecordingError, RecordingError,
                                                 RemapError)
@@ -29,6 +31,20 @@ from rollover_monitor.recordings.mcap_salvage import MAGIC, McapSalvage
 from rollover_monitor.yaml_file import YamlFileError, load_yaml_file
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+_DEFAULT_TIME = QosTime(0, 0)
+
+
+def _qos(depth, reliability, durability) -> Qos:
+    return Qos(QosHistory.KEEP_LAST, depth, reliability, durability, _DEFAULT_TIME, _DEFAULT_TIME,
+               QosLiveliness.AUTOMATIC, _DEFAULT_TIME, False)
+
+
+#: the offered QoS of the node's topics (ros/messages.py), by topics.QOS kind, for the bag channels
+OFFERED_QOS = {
+    'sensor': _qos(5, QosReliability.BEST_EFFORT, QosDurability.VOLATILE),
+    'latched': _qos(1, QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL),
+    'diagnostics': _qos(10, QosReliability.RELIABLE, QosDurability.VOLATILE),
+}
 _SUFFIX = {'.mcap': 'mcap', '.db3': 'sqlite3'}
 METADATA_MAX_BYTES = 16 << 20      # a split bag of many files lists each with its topics
 
@@ -95,6 +111,7 @@ class BagReader:
         self._reader = None
         self._salvage: McapSalvage | None = None
         self.open_error: str | None = None
+        self.unreadable_files: list[tuple[Path, str]] = []     # storage files of a split bag left out
         self.messages_read = 0
         if not self.path.exists():
             raise BagOpenError(f'{self.path}: no such bag (a rosbag2 directory or an .mcap / .db3 file)',
@@ -112,18 +129,42 @@ class BagReader:
         self._open()
 
     # ------------------------------------------------------------ opening
+    def _try_open(self, targets, errors):
+        try:
+            reader = AnyReader(list(targets), default_typestore=self.ts)
+            reader.open()
+        except Exception as exc:  # noqa: BLE001 - AnyReaderError and storage errors
+            errors.append(f'{exc}'.strip().splitlines()[0] if str(exc).strip() else type(exc).__name__)
+            return None
+        return reader
+
     def _open(self):
         errors = []
-        for target in ([self.path, self.storage_file] if self.path.is_dir() else [self.path]):
-            try:
-                reader = AnyReader([target], default_typestore=self.ts)
-                reader.open()
-            except Exception as exc:  # noqa: BLE001 - AnyReaderError and storage errors
-                errors.append(f'{exc}'.strip().splitlines()[0] if str(exc).strip() else type(exc).__name__)
-                continue
-            self._reader = reader
-            self.topics = self._topics_from_reader(reader)
-            return
+        targets = [[self.path]]
+        files = self._storage_files()
+        if self.path.is_dir():
+            targets.append(files if len(files) > 1 else [self.storage_file])
+        for target in targets:
+            reader = self._try_open(target, errors)
+            if reader is not None:
+                self._reader = reader
+                self.topics = self._topics_from_reader(reader)
+                return
+        if self.path.is_dir() and len(files) > 1:
+            # A split bag with a damaged file: read every file that opens, report the others.
+            good = []
+            for f in files:
+                one = self._try_open([f], errors)
+                if one is None:
+                    self.unreadable_files.append((f, errors[-1]))
+                else:
+                    one.close()
+                    good.append(f)
+            reader = self._try_open(good, errors) if good else None
+            if reader is not None:
+                self._reader = reader
+                self.topics = self._topics_from_reader(reader)
+                return
         self.open_error = errors[-1] if errors else 'unknown error'
         if self.storage == 'mcap':
             salvage = McapSalvage(self.storage_file)
@@ -206,6 +247,12 @@ class BagReader:
                 f'{self.storage_file}: damaged {self.storage} bag after {self.messages_read} messages: '
                 f'{str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__}',
                 path=self.storage_file, messages_read=self.messages_read) from None
+        if self.unreadable_files:
+            bad = '; '.join(f'{f.name}: {why}' for f, why in self.unreadable_files)
+            raise DamagedRecordingError(
+                f'{self.path}: {len(self.unreadable_files)} of {len(self._storage_files())} storage files cannot be '
+                f'read ({bad}); the {self.messages_read} messages of the others were replayed', path=self.path,
+                messages_read=self.messages_read)
         expected = self.expected_messages()
         if expected is not None and self.messages_read < expected:
             # Messages the storage holds but the reader could not deliver: rows whose topic is
@@ -321,12 +368,15 @@ class BagWriter:
         conn = self._conns.get(key)
         if conn is not None:
             return conn
+        kind = topic_table.QOS.get(topic)
+        qos = (OFFERED_QOS[kind],) if kind in OFFERED_QOS else ()
         try:
             if msgtype in self.ts.types:
-                conn = self._writer.add_connection(topic, msgtype, typestore=self.ts)
+                conn = self._writer.add_connection(topic, msgtype, typestore=self.ts, offered_qos_profiles=qos)
             else:
                 conn = self._writer.add_connection(topic, msgtype, msgdef=msgdef or '',
-                                                   rihs01=digest or self._hash(msgtype, msgdef, msgdef_format))
+                                                   rihs01=digest or self._hash(msgtype, msgdef, msgdef_format),
+                                                   offered_qos_profiles=qos)
         except Exception as exc:  # noqa: BLE001
             raise BagWriteError(f'{self.path}: cannot add topic {topic} ({msgtype}): {exc}', path=self.path,
                                 topic=topic) from None

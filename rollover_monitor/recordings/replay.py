@@ -264,6 +264,7 @@ class Replayer:
         self.stamps_far = 0
         self.stamps_far_examples = []
         self.can_error = None
+        self.log_floor = 0              # log time of the input being processed
         self.can_log_counters = getattr(can_frames, 'counters', None)
         self.first_key = None
         self.last_key = None
@@ -399,9 +400,11 @@ class Replayer:
             ser = bagmsg.serialize
             bb = self.blackbox
             outputs = self.outputs
+            floor = self.log_floor
             for topic, msgtype, stamp, fields in msgs:
                 raw = ser(msgtype, fields)
-                w(topic, msgtype, stamp, raw)
+                # logged at or after the input that caused it (the header keeps the stamp)
+                w(topic, msgtype, stamp if stamp >= floor else floor, raw)
                 outputs[topic] = outputs.get(topic, 0) + 1
                 if bb is not None:
                     bb.add(topic, msgtype, stamp, raw)
@@ -466,6 +469,7 @@ class Replayer:
 
     def _bag_input(self, kind, key, m, reader):
         tc = self.counts[m.topic]
+        self.log_floor = m.log_ns
         self.writer.write(m.topic, m.msgtype, m.log_ns, m.raw, m.info)
         if self.blackbox is not None:
             self.blackbox.add(m.topic, m.msgtype, m.log_ns, m.raw)
@@ -489,6 +493,7 @@ class Replayer:
 
     def _can_input(self, topic, msgtype, stamp, fields, frame_stamp):
         tc = self.can_counts[topic]
+        self.log_floor = frame_stamp
         raw = bagmsg.serialize(msgtype, fields)
         self.writer.write(topic, msgtype, frame_stamp, raw)
         if self.blackbox is not None:
