@@ -41,6 +41,14 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write('rollover-monitor: interrupted\n')
         return 130
+    except Exception as exc:  # noqa: BLE001 - last resort: one line, never a traceback on a user's screen
+        where = exc.__traceback__
+        while where is not None and where.tb_next is not None:
+            where = where.tb_next
+        at = f' at {where.tb_frame.f_code.co_filename.rsplit("/", 1)[-1]}:{where.tb_lineno}' if where else ''
+        sys.stderr.write(f'rollover-monitor {args.command}: internal error: {type(exc).__name__}: {exc}{at} '
+                         '(a bug: please report it with the command line)\n')
+        return 1
 
 
 if __name__ == '__main__':

@@ -58,6 +58,9 @@ class CanLogWriter:
               is_extended: bool = True) -> None:
         """Log one data frame stamped ``stamp_ns`` (ns since the epoch, or since any origin)."""
         frame = (int(stamp_ns), int(arbitration_id), bytes(data), bool(is_extended))
+        if not 0 <= frame[1] <= (0x1FFFFFFF if frame[3] else 0x7FF) or len(frame[2]) > 8:
+            raise CanSourceError(f'cannot write CAN log {self.path}: id 0x{frame[1]:X} / {len(frame[2])} bytes is not '
+                                 f'a classic CAN {"29" if frame[3] else "11"}-bit frame', path=str(self.path))
         with self._lock:
             if self._closed:
                 raise CanSourceError(f'CAN log {self.path} is closed', path=str(self.path))
