@@ -134,7 +134,6 @@ def test_asc_written_by_the_project_round_trips_exactly_in_any_time_zone(tmp_pat
 
 def test_asc_written_by_python_can_reads_its_unpadded_milliseconds(tmp_path):
     """python-can's ASCWriter writes 50 ms as "...:00.50"; that file reads back at 50 ms, not 500."""
-    import can
     path = tmp_path / 'pc.asc'
     start = 1_700_000_100.050                     # a UTC time; python-can writes local time
     env = {**os.environ, 'TZ': 'UTC'}
@@ -146,7 +145,6 @@ def test_asc_written_by_python_can_reads_its_unpadded_milliseconds(tmp_path):
     assert '.50 ' in path.read_text()
     got = list(read_log(path))
     assert [f.stamp_ns for f in got] == [1_700_000_100_300_000_000]
-    assert can is not None
 
 
 def test_asc_error_remote_and_garbage_lines_are_counted(tmp_path):
