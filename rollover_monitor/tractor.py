@@ -46,6 +46,15 @@ RANGES: dict[str, tuple[float, float, str]] = {
     'impact.rops_friction': (0.0, 10.0, ''),
     'impact.ground_absorption': (0.0, 1.0, ''),
     'planar.*': (-20.0, 20.0, 'm'),                       # every coordinate of a Table 6.1 point
+    # the optional 3D section (thesis Annex 1), read by its own parser through _number
+    'axis3d.front_track': (0.1, 6.0, 'm'),
+    'axis3d.rear_track': (0.1, 6.0, 'm'),
+    'axis3d.front_tyre_width': (0.02, 2.0, 'm'),
+    'axis3d.rear_tyre_width': (0.02, 2.0, 'm'),
+    'axis3d.front_wheel_radius': (0.05, 2.5, 'm'),
+    'axis3d.rear_wheel_radius': (0.05, 2.5, 'm'),
+    'axis3d.front_axle_pivot.swing_angle_deg': (0.0, 45.0, 'deg'),
+    'axis3d.front_axle_pivot.pivot_height': (0.02, 5.0, 'm'),
 }
 #: Radius of gyration sqrt(roll_inertia_cm / mass) of a rigid vehicle: between these (m).
 GYRATION_RADIUS_RANGE = (0.02, 5.0)
