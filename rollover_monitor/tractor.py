@@ -54,7 +54,7 @@ RANGES: dict[str, tuple[float, float, str]] = {
     'axis3d.front_wheel_radius': (0.05, 2.5, 'm'),
     'axis3d.rear_wheel_radius': (0.05, 2.5, 'm'),
     'axis3d.front_axle_pivot.swing_angle_deg': (0.0, 45.0, 'deg'),
-    'axis3d.front_axle_pivot.pivot_height': (0.02, 5.0, 'm'),
+    'axis3d.front_axle_pivot.pivot_height': (0.0, 5.0, 'm'),
 }
 #: Radius of gyration sqrt(roll_inertia_cm / mass) of a rigid vehicle: between these (m).
 GYRATION_RADIUS_RANGE = (0.02, 5.0)
