@@ -14,7 +14,6 @@ import pytest
 
 from conftest import ROOT
 from rollover_monitor.cli import main as cli_main
-from rollover_monitor.yaml_file import YamlFileError, load_yaml_file
 
 DEMO = ROOT / 'bags' / 'demo'
 DEMO_CAN = ROOT / 'bags' / 'demo_can.log'
@@ -48,6 +47,7 @@ def hostile(request, tmp_path):
 
 
 def test_loader_refuses_each_hostile_file_quickly(hostile):
+    from rollover_monitor.yaml_file import YamlFileError, load_yaml_file
     path, expected = hostile
     t0 = time.process_time()
     with pytest.raises(YamlFileError) as info:
@@ -59,6 +59,8 @@ def test_loader_refuses_each_hostile_file_quickly(hostile):
 
 def test_loader_reads_the_bundled_files_unchanged():
     import yaml
+
+    from rollover_monitor.yaml_file import load_yaml_file
     for name in ('thesis_tractor.yaml', 'monitor.yaml'):
         path = ROOT / 'config' / name
         assert load_yaml_file(path) == yaml.safe_load(path.read_text())
