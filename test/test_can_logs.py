@@ -240,3 +240,22 @@ def test_lines_split_across_read_blocks_read_the_same(tmp_path, monkeypatch, blo
     c = frames.counters
     assert c['lines'] == 43 and c['long_lines'] == 1 and c['bad_lines'] == 1 and c['other_lines'] == 1
     assert _accounted(c)
+
+
+def test_a_log_python_can_cannot_finish_is_blamed_on_the_log_not_the_bag(tmp_path, capsys):
+    """Formats other than .log / .asc are read by python-can, which stops at a bad line: the
+    replay names the CAN log, replays the whole bag, and says incomplete (exit 2)."""
+    import json
+
+    from rollover_monitor import cli
+    log = tmp_path / 'bus.csv'
+    write_log(log, _good(20, t0=1_747_216_800_000_000_000))
+    lines = log.read_text().splitlines()
+    lines.insert(10, 'garbage,line')
+    log.write_text('\n'.join(lines) + '\n')
+    code = cli.main(['replay', str(DEMO), '--can', str(log), '--out', str(tmp_path / 'out'), '--quiet'])
+    err = capsys.readouterr().err
+    assert code == 2 and str(log) in err and 'the bag was replayed to its end' in err
+    sm = json.loads((tmp_path / 'out' / 'summary.json').read_text())
+    assert sm['complete'] is False
+    assert sm['recording']['messages_replayed'] >= sm['recording']['messages_in_index']
