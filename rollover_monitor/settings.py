@@ -12,12 +12,11 @@ import math
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-import yaml
-
 from rollover_monitor.errors import RolloverMonitorError
 from rollover_monitor.estimation.config import FilterConfig
 from rollover_monitor.risk.assess import SpeedAdvice
 from rollover_monitor.risk.levels import Thresholds
+from rollover_monitor.yaml_file import YamlFileError, load_yaml_file
 
 NODE_NAME = 'rollover_monitor'
 
@@ -155,23 +154,68 @@ def load_params_file(path, node_name=NODE_NAME) -> dict:
     """Read a ROS 2 --params-file YAML (`<node>: ros__parameters: ...`) and validate it."""
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise SettingsError('<file>', f'cannot read: {exc}'.splitlines()[0], str(path)) from None
-    section = None
+        data = load_yaml_file(path)
+    except YamlFileError as exc:
+        raise SettingsError('<file>', exc.problem, str(path)) from None
+    # rcl's rule: every section whose name matches the node ('/**', '/*', 'rollover_monitor',
+    # '/rollover_monitor', ...) applies, in file order, a later one overriding an earlier one.
+    flat, matched = {}, False
     if isinstance(data, dict):
-        for key in (node_name, '/' + node_name, '/**'):
-            if isinstance(data.get(key), dict) and 'ros__parameters' in data[key]:
-                section = data[key]['ros__parameters']
-                break
-    if not isinstance(section, dict):
+        for key, body in data.items():
+            if isinstance(key, str) and node_matches(key, '/' + node_name.lstrip('/')) \
+                    and isinstance(body, dict) and 'ros__parameters' in body:
+                if not isinstance(body['ros__parameters'], dict):
+                    raise SettingsError('<file>', f'section "{key}": ros__parameters must be a mapping', str(path))
+                matched = True
+                flat.update(_flatten(body['ros__parameters']))
+    if not matched:
         raise SettingsError('<file>', f'no "{node_name}: ros__parameters:" section', str(path))
     values = defaults()
-    flat = _flatten(section)
     flat.pop('use_sim_time', None)
     for name, value in flat.items():
+        if name.startswith('qos_overrides.'):
+            raise SettingsError(name, 'QoS overrides are not supported: the QoS of each topic is fixed', str(path))
         values[name] = check_value(name, value, str(path))
     return values
+
+
+def node_matches(pattern: str, fqn: str) -> bool:
+    """rcl's node-name match of a params-file section: ``*`` one name token, ``**`` any number."""
+    import re
+    pattern = pattern if pattern.startswith('/') else '/' + pattern
+    regex = ''
+    for token in pattern.strip('/').split('/'):
+        if token == '**':
+            regex += '(/[^/]+)*'
+        else:
+            regex += '/' + re.escape(token).replace(r'\*', '[^/]*')
+    return re.fullmatch(regex or '/', fqn) is not None
+
+
+def params_files_in(argv) -> list:
+    """The ``--params-file`` paths of a ROS command line (after ``--ros-args``)."""
+    out, in_ros, args = [], False, list(argv or ())
+    for i, arg in enumerate(args):
+        if arg == '--ros-args':
+            in_ros = True
+        elif arg == '--':
+            in_ros = False
+        elif in_ros and arg == '--params-file' and i + 1 < len(args):
+            out.append(args[i + 1])
+    return out
+
+
+def check_params_files(argv) -> None:
+    """Read every ``--params-file`` of ``argv`` with the bounded YAML loader before rcl parses it.
+
+    rcl's own parser has no size, depth or alias limits; a file refused here raises
+    :class:`SettingsError` naming it, so that the node stops with one line instead of hanging.
+    """
+    for path in params_files_in(argv):
+        try:
+            load_yaml_file(path)
+        except YamlFileError as exc:
+            raise SettingsError('<file>', exc.problem, str(path)) from None
 
 
 @dataclass(frozen=True)

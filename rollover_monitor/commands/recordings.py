@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from rollover_monitor.commands.common import add_tractor_option
+from rollover_monitor.commands.common import add_tractor_option, seed_int
 
 
 def register(sub) -> None:
@@ -48,7 +48,7 @@ def register(sub) -> None:
     p.add_argument('--out', type=Path, default=Path('bags/demo'), help='bag to write (default bags/demo)')
     p.add_argument('--can-log', type=Path, default=None, metavar='LOG',
                    help='raw CAN log to write beside it (default: <out>_can.log; "none" to skip)')
-    p.add_argument('--seed', type=int, default=7, help='random seed (default 7)')
+    p.add_argument('--seed', type=seed_int, default=7, help='random seed, an integer >= 0 (default 7)')
     p.add_argument('--imu-rate', type=float, default=200.0, choices=(100.0, 200.0, 400.0),
                    help='IMU rate in Hz (default 200)')
     p.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap', help='bag storage (default mcap)')
@@ -75,12 +75,12 @@ def _tractor(args, values):
 
 
 def _can_frames(path):
-    """Frames of a CAN log through the canbus shell; CAN errors become RecordingError."""
+    """Frames of a CAN log through the canbus shell (an iterable with ``.counters``, opened now)."""
     from rollover_monitor.can.errors import CanError
     from rollover_monitor.canbus.logs import read_log
     from rollover_monitor.recordings.errors import RecordingError
     try:
-        yield from read_log(path)
+        return read_log(path)
     except CanError as exc:
         raise RecordingError(str(exc), path=path) from None
 
@@ -128,6 +128,7 @@ def cmd_make_demo(args) -> int:
     from rollover_monitor.recordings.bag import remove_bag
     from rollover_monitor.recordings.errors import RecordingError
     out = args.out
+    tractor = tractor_from(args)          # validated before anything on disk changes
     if out.exists():
         if not args.force:
             raise RecordingError(f'{out} exists; use --force to replace it', path=out)
@@ -136,7 +137,6 @@ def cmd_make_demo(args) -> int:
         can_log = out.with_name(out.name + '_can.log')
     else:
         can_log = None if str(args.can_log).lower() == 'none' else args.can_log
-    tractor = tractor_from(args)
     rec = demo.generate(tractor, demo.DemoConfig(seed=args.seed, imu_rate=args.imu_rate))
     demo.write_bag(rec, out, storage=args.storage)
     if can_log is not None:

@@ -13,24 +13,40 @@ Writing: ``BagWriter(path, storage)`` creates a rosbag2 bag (version 9) with one
 from __future__ import annotations
 
 import shutil
-import struct
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
 from rosbags.highlevel import AnyReader
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.typesys import get_types_from_idl, get_types_from_msg
 
+from rollover_monitor import topics as topic_table
 from rollover_monitor.recordings import bagmsg
 from rollover_monitor.recordings.errors import (BagOpenError, BagWriteError, DamagedRecordingError, RecordingError,
                                                 RemapError)
 from rollover_monitor.recordings.mcap_salvage import MAGIC, McapSalvage
+from rollover_monitor.yaml_file import YamlFileError, load_yaml_file
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
-_MCAP_MESSAGE = struct.Struct('<BQHIQQ')     # opcode 0x05, record length, channel, sequence, log time, publish time
+_DEFAULT_TIME = QosTime(0, 0)
+
+
+def _qos(depth, reliability, durability) -> Qos:
+    return Qos(QosHistory.KEEP_LAST, depth, reliability, durability, _DEFAULT_TIME, _DEFAULT_TIME,
+               QosLiveliness.AUTOMATIC, _DEFAULT_TIME, False)
+
+
+#: the offered QoS of the node's topics (ros/messages.py), by topics.QOS kind, for the bag channels
+OFFERED_QOS = {
+    'sensor': _qos(5, QosReliability.BEST_EFFORT, QosDurability.VOLATILE),
+    'latched': _qos(1, QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL),
+    'diagnostics': _qos(10, QosReliability.RELIABLE, QosDurability.VOLATILE),
+}
 _SUFFIX = {'.mcap': 'mcap', '.db3': 'sqlite3'}
+METADATA_MAX_BYTES = 16 << 20      # a split bag of many files lists each with its topics
 
 
 def parse_remap(rules) -> dict:
@@ -95,6 +111,7 @@ class BagReader:
         self._reader = None
         self._salvage: McapSalvage | None = None
         self.open_error: str | None = None
+        self.unreadable_files: list[tuple[Path, str]] = []     # storage files of a split bag left out
         self.messages_read = 0
         if not self.path.exists():
             raise BagOpenError(f'{self.path}: no such bag (a rosbag2 directory or an .mcap / .db3 file)',
@@ -103,21 +120,51 @@ class BagReader:
         if found is None:
             raise BagOpenError(f'{self.path}: not a rosbag2 bag (no .mcap or .db3 storage file)', path=self.path)
         self.storage, self.storage_file = found
+        if self.path.is_dir() and (self.path / 'metadata.yaml').is_file():
+            # rosbags' YAML parser expands aliases without limit: check the file first.
+            try:
+                load_yaml_file(self.path / 'metadata.yaml', max_bytes=METADATA_MAX_BYTES)
+            except YamlFileError as exc:
+                raise BagOpenError(f'{self.path}: bad metadata.yaml: {exc.problem}', path=self.path) from None
         self._open()
 
     # ------------------------------------------------------------ opening
+    def _try_open(self, targets, errors):
+        try:
+            reader = AnyReader(list(targets), default_typestore=self.ts)
+            reader.open()
+        except Exception as exc:  # noqa: BLE001 - AnyReaderError and storage errors
+            errors.append(f'{exc}'.strip().splitlines()[0] if str(exc).strip() else type(exc).__name__)
+            return None
+        return reader
+
     def _open(self):
         errors = []
-        for target in ([self.path, self.storage_file] if self.path.is_dir() else [self.path]):
-            try:
-                reader = AnyReader([target], default_typestore=self.ts)
-                reader.open()
-            except Exception as exc:  # noqa: BLE001 - AnyReaderError and storage errors
-                errors.append(f'{exc}'.strip().splitlines()[0] if str(exc).strip() else type(exc).__name__)
-                continue
-            self._reader = reader
-            self.topics = self._topics_from_reader(reader)
-            return
+        targets = [[self.path]]
+        files = self._storage_files()
+        if self.path.is_dir():
+            targets.append(files if len(files) > 1 else [self.storage_file])
+        for target in targets:
+            reader = self._try_open(target, errors)
+            if reader is not None:
+                self._reader = reader
+                self.topics = self._topics_from_reader(reader)
+                return
+        if self.path.is_dir() and len(files) > 1:
+            # A split bag with a damaged file: read every file that opens, report the others.
+            good = []
+            for f in files:
+                one = self._try_open([f], errors)
+                if one is None:
+                    self.unreadable_files.append((f, errors[-1]))
+                else:
+                    one.close()
+                    good.append(f)
+            reader = self._try_open(good, errors) if good else None
+            if reader is not None:
+                self._reader = reader
+                self.topics = self._topics_from_reader(reader)
+                return
         self.open_error = errors[-1] if errors else 'unknown error'
         if self.storage == 'mcap':
             salvage = McapSalvage(self.storage_file)
@@ -200,6 +247,32 @@ class BagReader:
                 f'{self.storage_file}: damaged {self.storage} bag after {self.messages_read} messages: '
                 f'{str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__}',
                 path=self.storage_file, messages_read=self.messages_read) from None
+        if self.unreadable_files:
+            bad = '; '.join(f'{f.name}: {why}' for f, why in self.unreadable_files)
+            raise DamagedRecordingError(
+                f'{self.path}: {len(self.unreadable_files)} of {len(self._storage_files())} storage files cannot be '
+                f'read ({bad}); the {self.messages_read} messages of the others were replayed', path=self.path,
+                messages_read=self.messages_read)
+        expected = self.expected_messages()
+        if expected is not None and self.messages_read < expected:
+            # Messages the storage holds but the reader could not deliver: rows whose topic is
+            # gone (an emptied sqlite topics table), chunks that decode to fewer records.
+            raise DamagedRecordingError(
+                f'{self.storage_file}: damaged {self.storage} bag: it holds {expected} messages, '
+                f'{self.messages_read} could be read', path=self.storage_file, messages_read=self.messages_read)
+
+    def expected_messages(self) -> int | None:
+        """How many messages the bag says it holds: its index (metadata / mcap statistics) and, for
+        sqlite3, the rows of the messages table; the largest of what is known."""
+        known = [self.message_count] if self.message_count is not None else []
+        if self.storage == 'sqlite3':
+            known += _sqlite_rows(self._storage_files())
+        return max(known) if known else None
+
+    def _storage_files(self) -> list:
+        if self.path.is_dir():
+            return sorted(self.path.glob('*.db3' if self.storage == 'sqlite3' else '*.mcap'))
+        return [self.path]
 
     def deserialize(self, raw, msgtype):
         if self._reader is not None:
@@ -219,6 +292,22 @@ class BagReader:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _sqlite_rows(files) -> list:
+    """[total rows of the messages tables] of sqlite3 storage files ([] when one cannot be read)."""
+    import sqlite3
+    total = 0
+    for f in files:
+        try:
+            con = sqlite3.connect(f'file:{f}?mode=ro', uri=True)
+            try:
+                total += int(con.execute('SELECT COUNT(*) FROM messages').fetchone()[0])
+            finally:
+                con.close()
+        except sqlite3.Error:
+            return []
+    return [total]
 
 
 def is_bag_dir(path: Path) -> bool:
@@ -241,54 +330,18 @@ def remove_bag(path: Path) -> None:
     shutil.rmtree(path)
 
 
-def _fast_writer_class():
-    """rosbags' Writer with a leaner MCAP message write (same bytes: checked in the tests).
-
-    rosbags builds every message record through a BytesIO and five small writes; here one
-    struct.pack does it. Falls back to the stock writer if rosbags' internals differ.
-    """
-    try:
-        from rosbags.rosbag2.storage_mcap import McapWriter
-    except ImportError:          # pragma: no cover
-        return Writer
-
-    class FastMcapWriter(McapWriter):
-        def write(self, connection, timestamp, data):
-            if timestamp < self.message_start_time:
-                self.message_start_time = timestamp
-            if timestamp > self.message_end_time:
-                self.message_end_time = timestamp
-            self.channel_stats[connection.id] += 1
-            chunk = self.chunk
-            if timestamp < chunk.message_start_time:
-                chunk.message_start_time = timestamp
-            if timestamp > chunk.message_end_time:
-                chunk.message_end_time = timestamp
-            bio = chunk.bio
-            pos = bio.tell()
-            chunk.msgs[connection.id].append((timestamp, pos))
-            bio.write(_MCAP_MESSAGE.pack(0x05, 22 + len(data), connection.id, 0, timestamp, timestamp))
-            bio.write(data)
-            if pos + 31 + len(data) > 2**20:
-                self.close_chunk()
-
-    class FastWriter(Writer):
-        STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: FastMcapWriter}
-
-    return FastWriter
-
-
-FastWriter = _fast_writer_class()
-
-
 class BagWriter:
-    """A rosbag2 bag being written; connections are made on first use of a (topic, type).
+    """A rosbag2 bag being written through rosbags' public ``Writer``; connections are made on
+    first use of a (topic, type).
 
-    ``fast=True`` (default) writes MCAP message records with one struct.pack (see
-    ``_fast_writer_class``); the bytes are the same as rosbags' own writer gives.
+    No fast path: writing MCAP records through rosbags' ``McapWriter`` internals (as this class once
+    did) gave 0.78 M Float64 messages/s of CPU time against 0.34 M through the public ``Writer``
+    (``bench/bench_bag_writer.py``). A replay writes about ten outputs per input message and an
+    input costs about 330 us, so the private path saved under 4 %: not worth depending on rosbags'
+    private attributes.
     """
 
-    def __init__(self, path, storage: str = 'mcap', compress: bool = False, ts=None, fast: bool = True):
+    def __init__(self, path, storage: str = 'mcap', compress: bool = False, ts=None):
         if storage not in STORAGES:
             raise BagWriteError(f'unknown storage {storage!r}: choose mcap or sqlite3', path=path)
         self.path = Path(path)
@@ -299,8 +352,7 @@ class BagWriter:
         self._extra_ts = None
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            cls = FastWriter if fast else Writer
-            self._writer = cls(self.path, version=9, storage_plugin=STORAGES[storage])
+            self._writer = Writer(self.path, version=9, storage_plugin=STORAGES[storage])
             if compress and storage == 'mcap':
                 self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
             self._writer.open()
@@ -316,12 +368,15 @@ class BagWriter:
         conn = self._conns.get(key)
         if conn is not None:
             return conn
+        kind = topic_table.QOS.get(topic)
+        qos = (OFFERED_QOS[kind],) if kind in OFFERED_QOS else ()
         try:
             if msgtype in self.ts.types:
-                conn = self._writer.add_connection(topic, msgtype, typestore=self.ts)
+                conn = self._writer.add_connection(topic, msgtype, typestore=self.ts, offered_qos_profiles=qos)
             else:
                 conn = self._writer.add_connection(topic, msgtype, msgdef=msgdef or '',
-                                                   rihs01=digest or self._hash(msgtype, msgdef, msgdef_format))
+                                                   rihs01=digest or self._hash(msgtype, msgdef, msgdef_format),
+                                                   offered_qos_profiles=qos)
         except Exception as exc:  # noqa: BLE001
             raise BagWriteError(f'{self.path}: cannot add topic {topic} ({msgtype}): {exc}', path=self.path,
                                 topic=topic) from None
@@ -348,13 +403,10 @@ class BagWriter:
         if conn is None:
             conn = self._connection(topic, msgtype, *((info.msgdef, info.msgdef_format, info.digest) if info else ()))
         stamp_ns = int(stamp_ns)
-        wr = self._writer
-        wr.storage.write(conn, stamp_ns, raw)      # Writer.write minus its O(connections) membership check
-        wr.counts[conn.id] += 1
-        if stamp_ns < wr.min_timestamp:
-            wr.min_timestamp = stamp_ns
-        if stamp_ns > wr.max_timestamp:
-            wr.max_timestamp = stamp_ns
+        if stamp_ns < 0:
+            raise BagWriteError(f'{self.path}: {topic}: a bag time cannot be negative ({stamp_ns} ns)',
+                                path=self.path, topic=topic)
+        self._writer.write(conn, stamp_ns, raw)
         self.counts[topic] += 1
 
     def close(self) -> None:

@@ -47,6 +47,10 @@ from rollover_monitor.recordings.summary import build_summary, write_summary
 from rollover_monitor.settings import build_settings, defaults
 
 MAX_TICK_GAP_S = 10.0
+#: an input whose header stamp is further than this from its bag receive time is rejected
+#: (``stamp_far_from_receive_time``) and ordered by its receive time: one message stamped years
+#: ahead must not drag the tick grid or the filter there
+KEY_WINDOW_S = 5.0
 MAX_EXAMPLES = 5
 INPUT_KINDS = conversions.TOPIC_KINDS       # the node's: imu, slope, wheel_speed, ground_speed
 RECORDED_PREFIX = '/recorded'
@@ -183,23 +187,46 @@ class Replayer:
 
     # ------------------------------------------------------------ streams
     def _bag_events(self, reader: BagReader, can_log: bool):
-        """(key, 0, seq, kind, BagMessage) in bag order; kind None = pass through."""
+        """(key, 0, seq, kind, BagMessage) in bag order; kind None = pass through, 'bad_stamp' =
+        an input whose header stamp is unusable (item: (kind, problem, BagMessage))."""
         seq = 0
+        window = int(KEY_WINDOW_S * 1e9)
         for m in reader.messages():
             kind = INPUT_KINDS.get(m.topic)
             if kind is not None and can_log and kind != 'imu':
                 kind = None
             key = m.log_ns
-            if kind is not None:
-                s = bagmsg.header_stamp_ns(m.raw)
-                if s is not None:
-                    key = s
             seq += 1
+            if kind is not None:
+                parts = bagmsg.header_stamp_parts(m.raw)
+                if parts is not None:
+                    problem = conversions.stamp_problem(*parts)
+                    if problem:
+                        yield (key, 0, seq, 'bad_stamp', (kind, problem, m))
+                        continue
+                    s = parts[0] * 1_000_000_000 + parts[1]
+                    if abs(s - m.log_ns) > window:
+                        self.stamps_far += 1
+                        if len(self.stamps_far_examples) < MAX_EXAMPLES:
+                            self.stamps_far_examples.append({'topic': m.topic, 'stamp_ns': s, 'receive_ns': m.log_ns,
+                                                             'offset_s': (s - m.log_ns) * 1e-9})
+                        yield (key, 0, seq, 'bad_stamp', (kind, 'stamp_far_from_receive_time', m))
+                        continue
+                    key = s
             yield (key, 0, seq, kind, m)
 
     def _can_events(self, frames, decoder):
         seq = 0
-        for frame in frames:
+        it = iter(frames)
+        while True:
+            try:
+                frame = next(it, None)
+            except Exception as exc:  # noqa: BLE001 - CanSourceError, OSError: the log, not the bag
+                # The CAN log stops here and the bag goes on; reported as damage of the CAN log.
+                self.can_error = f'{type(exc).__name__}: {exc}'
+                return
+            if frame is None:
+                return
             stamp, arb, data, ext = frame[0], frame[1], frame[2], frame[3]
             self.can_frames += 1
             values = decoder.decode(stamp, arb, data, ext)
@@ -217,6 +244,11 @@ class Replayer:
         reader = BagReader(bag_path, self.remap)
         can_log = can_frames is not None
         self._check_inputs(reader, can_log)
+        decoder = None
+        if can_log:
+            # Built before the output directory is touched: a bad dbc_file stops here, one line.
+            from rollover_monitor.can.decode import J1939Decoder
+            decoder = J1939Decoder(self.dbc_path) if self.dbc_path else J1939Decoder()
         self._prepare_out(out_dir)
 
         self.monitor = Monitor(self.tractor, self.settings)
@@ -229,6 +261,11 @@ class Replayer:
         self.time_jumps = []
         self.level_events = []
         self.can_frames = 0
+        self.stamps_far = 0
+        self.stamps_far_examples = []
+        self.can_error = None
+        self.log_floor = 0              # log time of the input being processed
+        self.can_log_counters = getattr(can_frames, 'counters', None)
         self.first_key = None
         self.last_key = None
         self.clock = None
@@ -242,11 +279,8 @@ class Replayer:
             self.blackbox = BlackBox(float(self.values.get('blackbox.pre_s', 10.0)),
                                      float(self.values.get('blackbox.post_s', 5.0)), out_dir / 'blackbox',
                                      storage=self.storage)
-        decoder = None
         streams = [self._bag_events(reader, can_log)]
         if can_log:
-            from rollover_monitor.can.decode import J1939Decoder
-            decoder = J1939Decoder(self.dbc_path) if self.dbc_path else J1939Decoder()
             streams.append(self._can_events(can_frames, decoder))
             for t in (topics.CAN_SLOPE, topics.CAN_WHEEL_SPEED, topics.CAN_GROUND_SPEED):
                 self.can_counts[t] = TopicCounts(topics.INPUT_TOPICS[t], source='can log')
@@ -275,6 +309,8 @@ class Replayer:
                 self._advance(key)
                 if kind == 'can':
                     self._can_input(*item)
+                elif kind == 'bad_stamp':
+                    self._bad_stamp_input(*item)
                 elif kind is None:
                     self._pass_through(item)
                 else:
@@ -300,6 +336,10 @@ class Replayer:
                 bar.update(pending)
                 bar.close()
             reader.close()
+        if error is None and self.can_error is not None:
+            error = DamagedRecordingError(f'{can_name or "CAN log"}: cannot be read after {self.can_frames} frames '
+                                          f'({self.can_error}); the bag was replayed to its end', path=can_name,
+                                          messages_read=self.messages)
         self._final_tick()
         self.writer.close()
         bb_paths = self.blackbox.flush() if self.blackbox else []
@@ -360,9 +400,11 @@ class Replayer:
             ser = bagmsg.serialize
             bb = self.blackbox
             outputs = self.outputs
+            floor = self.log_floor
             for topic, msgtype, stamp, fields in msgs:
                 raw = ser(msgtype, fields)
-                w(topic, msgtype, stamp, raw)
+                # logged at or after the input that caused it (the header keeps the stamp)
+                w(topic, msgtype, stamp if stamp >= floor else floor, raw)
                 outputs[topic] = outputs.get(topic, 0) + 1
                 if bb is not None:
                     bb.add(topic, msgtype, stamp, raw)
@@ -427,6 +469,7 @@ class Replayer:
 
     def _bag_input(self, kind, key, m, reader):
         tc = self.counts[m.topic]
+        self.log_floor = m.log_ns
         self.writer.write(m.topic, m.msgtype, m.log_ns, m.raw, m.info)
         if self.blackbox is not None:
             self.blackbox.add(m.topic, m.msgtype, m.log_ns, m.raw)
@@ -439,8 +482,18 @@ class Replayer:
             return
         self._feed(kind, msg, tc)
 
+    def _bad_stamp_input(self, kind, problem, m):
+        """An input with an unusable header stamp: kept in the output bag, counted, not fed."""
+        tc = self.counts[m.topic]
+        self.writer.write(m.topic, m.msgtype, m.log_ns, m.raw, m.info)
+        if self.blackbox is not None:
+            self.blackbox.add(m.topic, m.msgtype, m.log_ns, m.raw)
+        tc.messages += 1
+        tc.reject(problem)
+
     def _can_input(self, topic, msgtype, stamp, fields, frame_stamp):
         tc = self.can_counts[topic]
+        self.log_floor = frame_stamp
         raw = bagmsg.serialize(msgtype, fields)
         self.writer.write(topic, msgtype, frame_stamp, raw)
         if self.blackbox is not None:

@@ -20,7 +20,7 @@ from rollover_monitor.ros.messages import message_class, qos_for_topic
 from rollover_monitor.ros.outputs import Outputs, guarded
 from rollover_monitor.ros.parameters import (ConfigurationError, ParameterGuard, advice_from, declare_all,
                                              with_advice)
-from rollover_monitor.settings import NODE_NAME, SettingsError, build_settings
+from rollover_monitor.settings import NODE_NAME, SettingsError, build_settings, check_params_files
 from rollover_monitor.tractor import load_tractor
 
 _CAN_KIND = {t: k for t, k in conversions.TOPIC_KINDS.items() if t != topics.IMU}
@@ -30,6 +30,7 @@ class RolloverMonitorNode(Node):
     """Feeds rollover_monitor.monitor.Monitor from ROS and CAN, publishes what it says."""
 
     def __init__(self, **kwargs):
+        kwargs.setdefault('automatically_declare_parameters_from_overrides', True)   # see declare_all
         super().__init__(NODE_NAME, **kwargs)
         self.callback_errors = {}
         self._error_logged = {}
@@ -161,6 +162,11 @@ class RolloverMonitorNode(Node):
 
 
 def main(args=None):
+    try:
+        check_params_files(sys.argv if args is None else args)
+    except SettingsError as exc:
+        sys.stderr.write(f'{NODE_NAME}: not started: {exc}\n')
+        return 2
     try:
         rclpy.init(args=args)
     except Exception as exc:  # noqa: BLE001 - RCLError: unreadable --params-file, bad --ros-args
