@@ -86,6 +86,24 @@ rollover_monitor:
       max_gap_s: 0.5
       # model the centripetal acceleration (speed x yaw rate) [read-only]
       model_centripetal: true
+      # the CAN slope sensor reports roll/pitch itself (false: it reads the tilt of the specific force, turns included) [read-only]
+      can_slope_compensated: false
+      # wheel slip (wheel minus ground speed) 1-sigma (m/s) [0.001 .. 10] [read-only]
+      wheel_slip_std: 0.2
+      # time constant of the wheel slip (s) [0.01 .. 60] [read-only]
+      wheel_slip_tau_s: 1.0
+      # time constant of the vibration added to the accelerometer noise (s; 0 disables) [0 .. 60] [read-only]
+      accel_adaptive_tau_s: 2.0
+      # gyro rejections in a row before it is re-admitted [1 .. 100000] [read-only]
+      gyro_gate_recovery: 1
+      # accelerometer rejections in a row before it is re-admitted [1 .. 100000] [read-only]
+      accel_gate_recovery: 200
+      # CAN roll rejections in a row before it is re-admitted [1 .. 100000] [read-only]
+      can_roll_gate_recovery: 20
+      # CAN pitch rejections in a row before it is re-admitted [1 .. 100000] [read-only]
+      can_pitch_gate_recovery: 20
+      # CAN speed rejections in a row before it is re-admitted [1 .. 100000] [read-only]
+      can_speed_gate_recovery: 10
     diagnostics:
       # period of /diagnostics (s); also sent at once on a level change [0.05 .. 10]
       period_s: 1.0

@@ -10,7 +10,6 @@ SENSOR_FAULT: the monitor never reports OK on data it does not have.
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -26,8 +25,6 @@ INPUTS = ('imu', 'speed', 'slope')
 _FUTURE_TOLERANCE_S = 1.0   # data stamped further ahead of the clock than this counts as missing
 _QUANTITY_INPUT = {'roll': 'slope', 'pitch': 'slope', 'speed': 'speed', 'wheel_speed': 'speed',
                    'ground_speed': 'speed'}
-# A frozen copy of a measurement with another quantity (the filter knows 'speed' only).
-_as_speed = dataclasses.replace
 
 
 @dataclass
@@ -106,9 +103,7 @@ class Monitor:
             st.accepted += 1
             st.reasons['superseded'] = st.reasons.get('superseded', 0) + 1
             return self._assess(stamp, name, True, 'superseded', [])
-        if meas.quantity in ('wheel_speed', 'ground_speed'):
-            meas = _as_speed(meas, quantity='speed')
-        res = self.filter.update_scalar(meas)
+        res = self.filter.update_scalar(meas)    # wheel speed carries the slip, ground speed not
         if res.accepted and ground:
             self._last_ground_speed_ns = stamp
         self._count(name, res, stamp)
@@ -150,8 +145,8 @@ class Monitor:
         else:
             st.rejected += 1
             st.reasons[res.reason] = st.reasons.get(res.reason, 0) + 1
-            if res.reason == 'gated' and name == 'imu':
-                st.last_valid_ns = stamp       # the sensor is alive; one sample disagreed
+            if res.reason == 'gated':
+                st.last_valid_ns = stamp       # the sensor is alive; it disagrees (slip, vibration)
 
     def stale_inputs(self, now_ns: int) -> list:
         """Inputs silent (no valid sample) for longer than their timeout, with the silence in s."""
@@ -186,7 +181,8 @@ class Monitor:
             risk = self.risk.assess(stamp, 0.0, 0.0, 0.0, 0.0, fault=True, fault_reason=fault)
         else:
             rate = est.roll_angle_rate if math.isfinite(est.roll_angle_rate) else est.roll_rate
-            risk = self.risk.assess(stamp, est.roll, rate, est.speed, est.yaw_rate)
+            risk = self.risk.assess(stamp, est.roll, rate, est.speed, est.yaw_rate,
+                                    pitch=est.pitch, long_accel=est.long_accel)
         if old is not None and risk.level != old:
             self.level_changes.append((stamp, old, risk.level))
             events.append(f'level {old.name} -> {risk.level.name}')
@@ -235,10 +231,14 @@ class Monitor:
                        'speed_m_s': f'{est.speed:.3f}', 'roll_std_deg': f'{math.degrees(est.roll_std):.3f}',
                        'gyro_bias_x_rad_s': f'{est.gyro_bias[0]:.5f}'})
         ev.update({f'filter_{k}': v for k, v in fc.items() if v})
+        consistency = self.filter.consistency()
+        ev.update(consistency)
         if not est.initialised:
             e_level, e_msg = DIAG_ERROR, 'not initialised: waiting for valid IMU data'
         elif self.time_resets:
             e_level, e_msg = DIAG_WARN, f'{self.time_resets} resets on stamps going backwards or gaps'
+        elif consistency['inconsistent']:
+            e_level, e_msg = DIAG_WARN, f'inputs disagree: {consistency["inconsistent"]}'
         else:
             e_level, e_msg = DIAG_OK, 'ok'
         out.append(Diagnostic(f'{node}: estimator', e_level, e_msg, hw, diagnostic_strings(ev)))

@@ -31,7 +31,19 @@ class FilterConfig:
     Initial 1-sigma: ``initial_tilt_std`` (rad), ``initial_gyro_bias_std`` (rad/s),
       ``initial_speed_std`` (m/s, when no recent CAN speed).
     Gate: ``gate_probability`` (chi-square quantile, 1.0 disables), ``*_gate_recovery``
-      (consecutive rejections before a lock-out is broken; 0 = never).
+      (consecutive rejections before a lock-out is broken; 0 = never; every input has one by
+      default, the inclinometer 20 samples = 2 s at 10 Hz).
+    CAN models: ``can_slope_compensated`` (False: the inclinometer is accelerometer-based and
+      reads the tilt of the specific force, turn and acceleration included; True: it reads the
+      Euler roll/pitch itself); wheel slip (a wheel-based speed = ground speed + slip):
+      ``wheel_slip_std`` (m/s, stationary 1-sigma of the slip, also its initial one) and
+      ``wheel_slip_tau_s`` (s, its Gauss-Markov time constant), ``wheel_slip_turn_gain``
+      (1-sigma of extra wheel-speed noise per m/s² of |v·r|, s) and ``wheel_slip_slope_gain``
+      (per m/s of speed times sin of the tilt), ``slip_report_m_s`` (|slip| reported as an
+      inconsistency above this).
+    Adaptive accelerometer noise (vibration): ``accel_adaptive_tau_s`` (s, time constant of the
+      mean squared innovation added to R; 0 disables), ``accel_adaptive_clip`` (m/s², one
+      sample's innovation counts at most this much).
     Validation: ``gyro_saturation`` (rad/s, per axis), ``accel_saturation`` (m/s², per axis,
       default 16 g), ``max_can_angle`` (rad), ``max_can_speed`` (m/s),
       ``init_accel_tolerance`` (fraction of g).
@@ -63,9 +75,18 @@ class FilterConfig:
     gate_probability: float = 0.999
     gyro_gate_recovery: int = 1
     accel_gate_recovery: int = 200
-    can_roll_gate_recovery: int = 0
-    can_pitch_gate_recovery: int = 0
+    can_roll_gate_recovery: int = 20
+    can_pitch_gate_recovery: int = 20
     can_speed_gate_recovery: int = 10
+
+    can_slope_compensated: bool = False
+    wheel_slip_std: float = 0.2
+    wheel_slip_tau_s: float = 1.0
+    wheel_slip_turn_gain: float = 0.1
+    wheel_slip_slope_gain: float = 0.05
+    slip_report_m_s: float = 0.3
+    accel_adaptive_tau_s: float = 2.0
+    accel_adaptive_clip: float = 10.0
 
     gyro_saturation: float = 35.0
     accel_saturation: float = 16.0 * 9.80665
@@ -91,8 +112,10 @@ class FilterConfig:
                     'gyro_saturation', 'accel_saturation',
                     'max_can_angle', 'max_can_speed', 'init_accel_tolerance', 'max_gap_s',
                     'max_predict_step_s', 'gravity', 'roll_accel_psd', 'pitch_accel_psd',
-                    'yaw_accel_psd', 'long_accel_std', 'long_accel_tau_s', 'gyro_bias_psd')
-        non_negative = ('accel_noise_std', 'can_max_lead_s',
+                    'yaw_accel_psd', 'long_accel_std', 'long_accel_tau_s', 'gyro_bias_psd',
+                    'wheel_slip_std', 'wheel_slip_tau_s', 'slip_report_m_s')
+        non_negative = ('accel_noise_std', 'can_max_lead_s', 'wheel_slip_turn_gain', 'wheel_slip_slope_gain',
+                        'accel_adaptive_tau_s', 'accel_adaptive_clip',
                         'can_max_lag_s', 'speed_init_max_age_s')
         for name in positive + non_negative:
             value = getattr(self, name)
@@ -114,8 +137,9 @@ class FilterConfig:
             raise ConfigError(f'must be in (0, 1], got {p!r}', field='gate_probability')
         if self.max_can_angle > math.pi / 2.0:
             raise ConfigError('must be <= pi/2 (Euler roll/pitch range)', field='max_can_angle')
-        if not isinstance(self.model_centripetal, bool):
-            raise ConfigError('must be a bool', field='model_centripetal')
+        for name in ('model_centripetal', 'can_slope_compensated'):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError('must be a bool', field=name)
         if self.mount_matrix is not None and any(float(a) != 0.0 for a in self.mount_rpy):
             raise ConfigError('give either mount_rpy or mount_matrix, not both', field='mount_rpy')
         rot = mount_matrix(self.mount_rpy, self.mount_matrix)  # raises ConfigError if unusable

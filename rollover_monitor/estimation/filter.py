@@ -106,19 +106,23 @@ from rollover_monitor.estimation.config import FilterConfig
 from rollover_monitor.estimation.samples import QUANTITIES, ImuSample, ScalarMeasurement
 
 # state indices
-I_ROLL, I_PITCH, I_P, I_Q, I_R, I_V, I_A, I_BX, I_BY, I_BZ = range(10)
-N_STATES = 10
+I_ROLL, I_PITCH, I_P, I_Q, I_R, I_V, I_A, I_BX, I_BY, I_BZ, I_S = range(11)
+N_STATES = 11
 STATE_NAMES = ('roll', 'pitch', 'roll_rate', 'pitch_rate', 'yaw_rate', 'speed',
-               'long_accel', 'gyro_bias_x', 'gyro_bias_y', 'gyro_bias_z')
+               'long_accel', 'gyro_bias_x', 'gyro_bias_y', 'gyro_bias_z', 'wheel_slip')
 
 #: fused inputs; each has counters '<input>_accepted', '<input>_rejected' (gated), ...
 INPUTS = ('imu', 'gyro', 'accel', 'can_roll', 'can_pitch', 'can_speed')
+#: inputs behind a gate (each has '<input>_streak', '<input>_max_streak', '<input>_gate_recovered')
+GATED_INPUTS = ('gyro', 'accel', 'can_roll', 'can_pitch', 'can_speed')
+#: speed kinds ``update_scalar`` takes besides QUANTITIES: a wheel-based speed carries the slip
+SPEED_KINDS = ('speed', 'wheel_speed', 'ground_speed')
 
 #: 1-sigma a state is re-inflated to when a gate lock-out is broken (see module docstring)
 _RECOVERY_STD = np.array([math.radians(30.0), math.radians(30.0), 5.0, 5.0, 5.0,
-                          10.0, 5.0, 0.0, 0.0, 0.0])
+                          10.0, 5.0, 0.0, 0.0, 0.0, 0.0])
 #: 1-sigma caps: the covariance is scaled down (congruence, stays PSD) when a state runs away
-_STD_CAP = np.array([1.0, 1.0, 10.0, 10.0, 10.0, 30.0, 20.0, 0.5, 0.5, 0.5])
+_STD_CAP = np.array([1.0, 1.0, 10.0, 10.0, 10.0, 30.0, 20.0, 0.5, 0.5, 0.5, 10.0])
 _VAR_CAP = _STD_CAP ** 2
 #: states each input observes (re-inflated on gate recovery)
 _RECOVERY_STATES = {
@@ -126,7 +130,7 @@ _RECOVERY_STATES = {
     'accel': (I_ROLL, I_PITCH, I_A),
     'can_roll': (I_ROLL,),
     'can_pitch': (I_PITCH,),
-    'can_speed': (I_V, I_A),
+    'can_speed': (I_V, I_S),
 }
 _MIN_COS_PITCH = 1e-3
 
@@ -176,6 +180,7 @@ class Estimate:
     roll_rate_std: float
     pitch_std: float
     speed_std: float
+    wheel_slip: float = math.nan
 
 
 class _RollEKF(ExtendedKalmanFilter):
@@ -197,8 +202,9 @@ def _new_counters() -> dict:
         names.append(f'{inp}_invalid')
     for inp in ('can_roll', 'can_pitch', 'can_speed'):
         names += [f'{inp}_not_initialised', f'{inp}_out_of_window']
-    for inp in ('gyro', 'accel', 'can_roll', 'can_pitch', 'can_speed'):
-        names.append(f'{inp}_gate_recovered')
+    for inp in GATED_INPUTS:
+        names += [f'{inp}_gate_recovered', f'{inp}_streak', f'{inp}_max_streak']
+    names += ['wheel_slip_samples']
     names += ['imu_init_deferred', 'initialised', 'time_reset', 'time_reset_backwards',
               'time_reset_gap', 'numerical_reset', 'reset']
     return dict.fromkeys(names, 0)
@@ -265,8 +271,10 @@ class RollFilter:
             'can_speed': cfg.can_speed_gate_recovery,
         }
         self._scalar_var = {'roll': cfg.can_angle_std ** 2, 'pitch': cfg.can_angle_std ** 2,
-                            'speed': cfg.can_speed_std ** 2}
-        self._scalar_state = {'roll': I_ROLL, 'pitch': I_PITCH, 'speed': I_V}
+                            'speed': cfg.can_speed_std ** 2, 'wheel_speed': cfg.can_speed_std ** 2,
+                            'ground_speed': cfg.can_speed_std ** 2}
+        self._nis_sum = dict.fromkeys(GATED_INPUTS, 0.0)
+        self._nis_count = dict.fromkeys(GATED_INPUTS, 0)
         self._max_gap_ns = int(round(cfg.max_gap_s * 1e9))
         self._lead_ns = int(round(cfg.can_max_lead_s * 1e9))
         self._lag_ns = int(round(cfg.can_max_lag_s * 1e9))
@@ -318,7 +326,47 @@ class RollFilter:
             lateral_accel=float(x[I_V] * x[I_R]), lateral_specific_force=self._last_fy,
             gyro_bias=x[I_BX:I_BZ + 1].copy(),
             roll_std=math.sqrt(max(d[I_ROLL], 0.0)), roll_rate_std=math.sqrt(max(d[I_P], 0.0)),
-            pitch_std=math.sqrt(max(d[I_PITCH], 0.0)), speed_std=math.sqrt(max(d[I_V], 0.0)))
+            pitch_std=math.sqrt(max(d[I_PITCH], 0.0)), speed_std=math.sqrt(max(d[I_V], 0.0)),
+            wheel_slip=float(x[I_S]))
+
+    def nis_means(self) -> dict:
+        """Time-averaged NIS of every gated input over the object's life (NaN before a sample).
+
+        Every validated sample that reached its gate counts, fused or not; a consistent filter
+        has a mean near the measurement dimension (3 for gyro and accel, 1 for the CAN inputs)."""
+        return {k: (self._nis_sum[k] / self._nis_count[k] if self._nis_count[k] else math.nan)
+                for k in GATED_INPUTS}
+
+    def consistency(self) -> dict:
+        """How far the inputs agree, as plain values (stable names, see the module docstring).
+
+        ``<input>_streak``: consecutive gate rejections now; ``<input>_max_streak``: the longest
+        so far; ``<input>_nis_mean``: the time-averaged NIS; ``wheel_slip_m_s``: estimated wheel
+        speed minus ground speed; ``inconsistent``: the disagreements now, by name: 'wheel slip'
+        (|slip| > ``slip_report_m_s``), 'vibration or unmodelled acceleration' (accelerometer
+        gated), 'inclinometer' (CAN roll or pitch gated), 'gyro', 'speed'."""
+        c = self.counters
+        out = {}
+        for k in GATED_INPUTS:
+            out[f'{k}_streak'] = c[f'{k}_streak']
+            out[f'{k}_max_streak'] = c[f'{k}_max_streak']
+            mean = self.nis_means()[k]
+            out[f'{k}_nis_mean'] = round(mean, 3) if math.isfinite(mean) else math.nan
+        slip = float(self._ekf.x[I_S, 0]) if self._initialised else math.nan
+        out['wheel_slip_m_s'] = round(slip, 3) if math.isfinite(slip) else math.nan
+        now = []
+        if math.isfinite(slip) and abs(slip) > self._cfg.slip_report_m_s:
+            now.append('wheel slip')
+        if c['accel_streak']:
+            now.append('vibration or unmodelled acceleration')
+        if c['can_roll_streak'] or c['can_pitch_streak']:
+            now.append('inclinometer')
+        if c['gyro_streak']:
+            now.append('gyro')
+        if c['can_speed_streak']:
+            now.append('speed')
+        out['inconsistent'] = ', '.join(now)
+        return out
 
     def covariance(self) -> np.ndarray:
         """A copy of the 10x10 state covariance (order ``STATE_NAMES``)."""
@@ -351,6 +399,7 @@ class RollFilter:
             hx_g, H_g = self._gyro_model()
             g_ok, g_nis, g_note = self._gate('gyro', z_g - hx_g, H_g, r_gyro)
             hx_a, H_a = self._accel_model()
+            r_accel = self._adapt_accel_noise(z_a - hx_a, H_a, r_accel, dt_ns * 1e-9)
             a_ok, a_nis, a_note = self._gate('accel', z_a - hx_a, H_a, r_accel)
             if g_ok and a_ok:              # one joint update == the two sequential ones
                 R6 = np.zeros((6, 6))
@@ -383,16 +432,17 @@ class RollFilter:
     def update_scalar(self, meas: ScalarMeasurement) -> UpdateResult:
         """Validate and fuse one CAN roll, pitch or speed value (see module docstring)."""
         quantity = getattr(meas, 'quantity', None)
-        if not isinstance(quantity, str) or quantity not in QUANTITIES:
+        if not isinstance(quantity, str) or (quantity not in QUANTITIES and quantity not in SPEED_KINDS):
             self.counters['can_unknown_invalid'] += 1
             return UpdateResult(False, 'invalid', detail=f'unknown quantity {quantity!r}')
-        name = 'can_' + quantity
+        is_speed = quantity in SPEED_KINDS
+        name = 'can_speed' if is_speed else 'can_' + quantity
         parsed = self._parse_scalar(meas, quantity)
         if isinstance(parsed, str):
             self.counters[f'{name}_invalid'] += 1
             return UpdateResult(False, 'invalid', detail=parsed)
         stamp, value, var = parsed
-        if quantity == 'speed':
+        if is_speed:
             self._last_speed = (stamp, value, var)
         if not self._initialised:
             self.counters[f'{name}_not_initialised'] += 1
@@ -413,14 +463,14 @@ class RollFilter:
                 self._predict(lead * 1e-9)
                 self._stamp = stamp
             self._last_scalar[quantity] = stamp
-            idx = self._scalar_state[quantity]
-            h = np.zeros((1, N_STATES))
-            h[0, idx] = 1.0
-            z, hx, r = np.array([[value]]), self._ekf.x[idx:idx + 1].copy(), np.array([[var]])
+            hx, h, r = self._scalar_model(quantity, var)
+            z = np.array([[value]])
             ok, nis, note = self._gate(name, z - hx, h, r)
             if ok:
                 self._apply(z, hx, h, r)
                 self.counters[f'{name}_accepted'] += 1
+                if quantity == 'wheel_speed' and abs(float(self._ekf.x[I_S, 0])) > self._cfg.slip_report_m_s:
+                    self.counters['wheel_slip_samples'] += 1
         except (np.linalg.LinAlgError, ValueError, FloatingPointError, ZeroDivisionError,
                 OverflowError) as exc:
             return self._numerical_reset(str(exc))
@@ -469,7 +519,7 @@ class RollFilter:
             return 'value is not a number'
         if not math.isfinite(value):
             return 'value is not finite'
-        limit = cfg.max_can_speed if quantity == 'speed' else cfg.max_can_angle
+        limit = cfg.max_can_speed if quantity in SPEED_KINDS else cfg.max_can_angle
         if abs(value) > limit:
             return f'|{quantity}| {abs(value):.4g} beyond physical range {limit:.4g}'
         var = getattr(meas, 'variance', None)
@@ -491,6 +541,9 @@ class RollFilter:
         self._last_imu: Optional[int] = None
         self._last_scalar: dict = {}
         self._consecutive = dict.fromkeys(_RECOVERY_STATES, 0)
+        for k in GATED_INPUTS:
+            self.counters[f'{k}_streak'] = 0
+        self._accel_y2 = None
         self._last_fy = math.nan
         self._ekf.x = np.zeros((N_STATES, 1))
         self._ekf.P = np.eye(N_STATES)
@@ -526,12 +579,15 @@ class RollFilter:
             P[i, j] = P[j, i] = -bias_var
         P[I_V, I_V] = speed_var
         P[I_A, I_A] = cfg.long_accel_std ** 2
+        P[I_S, I_S] = cfg.wheel_slip_std ** 2
         self._ekf.x = x
         self._ekf.P = P
         self._stamp = stamp
         self._last_imu = stamp
         self._last_scalar = {}
         self._consecutive = dict.fromkeys(_RECOVERY_STATES, 0)
+        for k in GATED_INPUTS:
+            self.counters[f'{k}_streak'] = 0
         self._initialised = True
         self.counters['initialised'] += 1
         return UpdateResult(True, 'initialised',
@@ -583,6 +639,8 @@ class RollFilter:
         xn[I_PITCH, 0] = theta + dt * (q * cphi - r * sphi)
         xn[I_V, 0] = x[I_V, 0] + va * x[I_A, 0]
         xn[I_A, 0] = beta * x[I_A, 0]
+        beta_s = math.exp(-dt / cfg.wheel_slip_tau_s)
+        xn[I_S, 0] = beta_s * x[I_S, 0]
 
         F = np.eye(N_STATES)
         F[I_ROLL, I_ROLL] = 1.0 + dt * tth * (q * cphi - r * sphi)
@@ -595,6 +653,7 @@ class RollFilter:
         F[I_PITCH, I_R] = -dt * sphi
         F[I_V, I_A] = va
         F[I_A, I_A] = beta
+        F[I_S, I_S] = beta_s
 
         Q = self._q_cache.get(dt)
         if Q is None:
@@ -628,6 +687,7 @@ class RollFilter:
             Q[i_rate, i_rate] = psd * dt
         Q[I_R, I_R] = cfg.yaw_accel_psd * dt
         Q[I_BX, I_BX] = Q[I_BY, I_BY] = Q[I_BZ, I_BZ] = cfg.gyro_bias_psd * dt
+        Q[I_S, I_S] = 2.0 * cfg.wheel_slip_std ** 2 / cfg.wheel_slip_tau_s * dt  # Gauss-Markov slip
         return Q
 
     def _gyro_model(self) -> tuple[np.ndarray, np.ndarray]:
@@ -662,6 +722,65 @@ class RollFilter:
             H[2, I_Q] = -v
         return hx, H
 
+    def _adapt_accel_noise(self, y: np.ndarray, H: np.ndarray, R: np.ndarray,
+                           dt: float) -> np.ndarray:
+        """R of the accelerometer plus the vibration seen now (module docstring, adaptive noise).
+
+        An exponential mean (time constant ``accel_adaptive_tau_s``) of the squared innovation
+        per axis, each sample clipped at ``accel_adaptive_clip`` m/s^2, minus what the state
+        uncertainty and R already explain, is added to R's diagonal."""
+        tau = self._cfg.accel_adaptive_tau_s
+        if tau <= 0.0:
+            return R
+        clip = self._cfg.accel_adaptive_clip
+        y2 = np.minimum(y[:, 0] ** 2, clip * clip)
+        alpha = min(1.0, max(dt, 0.0) / tau)
+        if self._accel_y2 is None:
+            self._accel_y2 = np.diag(R).copy()
+        self._accel_y2 += alpha * (y2 - self._accel_y2)
+        explained = np.diag(H @ self._ekf.P @ H.T) + np.diag(R)
+        extra = np.maximum(self._accel_y2 - explained, 0.0)
+        return R + np.diag(extra)
+
+    def _scalar_model(self, quantity: str, var: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(h(x), H, R) of one CAN value (see the module docstring, CAN measurement models)."""
+        x = self._ekf.x
+        h = np.zeros((1, N_STATES))
+        r = np.array([[var]])
+        if quantity in ('roll', 'pitch'):
+            if self._cfg.can_slope_compensated:
+                idx = I_ROLL if quantity == 'roll' else I_PITCH
+                h[0, idx] = 1.0
+                return x[idx:idx + 1].copy(), h, r
+            f, Hf = self._accel_model()           # the inclinometer reads the specific force's tilt
+            fx, fy, fz = (float(v) for v in f[:, 0])
+            if quantity == 'roll':
+                d2 = fy * fy + fz * fz
+                value = math.atan2(fy, fz)
+                grad = np.array([0.0, fz / d2, -fy / d2])
+            else:
+                n = math.hypot(fy, fz)
+                d2 = fx * fx + n * n
+                value = math.atan2(-fx, n)
+                grad = np.array([-n / d2, fx * fy / (n * d2), fx * fz / (n * d2)])
+            return np.array([[value]]), (grad @ Hf).reshape(1, N_STATES), r
+        h[0, I_V] = 1.0
+        if quantity == 'wheel_speed':
+            h[0, I_S] = 1.0                        # wheel speed = ground speed + slip
+            v, slip = float(x[I_V, 0]), float(x[I_S, 0])
+            r = r + self._slip_noise(v)
+            return np.array([[v + slip]]), h, r
+        return x[I_V:I_V + 1].copy(), h, r
+
+    def _slip_noise(self, v: float) -> np.ndarray:
+        """Extra wheel-speed variance where slip is expected: a turn (|v r|) and a slope."""
+        x = self._ekf.x
+        cfg = self._cfg
+        turn = abs(v * float(x[I_R, 0]))
+        tilt = math.sin(min(abs(float(x[I_PITCH, 0])) + abs(float(x[I_ROLL, 0])), math.pi / 2.0))
+        std = cfg.wheel_slip_turn_gain * turn + cfg.wheel_slip_slope_gain * abs(v) * tilt
+        return np.array([[std * std]])
+
     def _gate(self, name: str, y: np.ndarray, H: np.ndarray,
               R: np.ndarray) -> tuple[bool, float, str]:
         """NIS gate of innovation ``y``; returns (fuse it, nis, note).  Counts rejections."""
@@ -669,23 +788,58 @@ class RollFilter:
         nis = float((y.T @ np.linalg.solve(S, y))[0, 0])
         if not math.isfinite(nis):
             raise FloatingPointError(f'{name}: NIS not finite')
+        self._nis_sum[name] += nis
+        self._nis_count[name] += 1
         threshold = self._gate_nis[y.shape[0]]
+        c = self.counters
         if nis <= threshold:
             self._consecutive[name] = 0
+            c[f'{name}_streak'] = 0
             return True, nis, ''
         limit = self._recovery[name]
         if limit == 0 or self._consecutive[name] < limit:
             self._consecutive[name] += 1
-            self.counters[f'{name}_rejected'] += 1
+            c[f'{name}_streak'] = self._consecutive[name]
+            c[f'{name}_max_streak'] = max(c[f'{name}_max_streak'], self._consecutive[name])
+            c[f'{name}_rejected'] += 1
             return False, nis, f'{name} gated (NIS {nis:.1f} > {threshold:.1f})'
-        self._inflate(_RECOVERY_STATES[name])
+        if y.shape[0] == 1:
+            self._inflate_to_admit(_RECOVERY_STATES[name], y, H, R, threshold, S)
+        else:
+            self._inflate(_RECOVERY_STATES[name])
         self._consecutive[name] = 0
-        self.counters[f'{name}_gate_recovered'] += 1
+        c[f'{name}_streak'] = 0
+        c[f'{name}_gate_recovered'] += 1
         return True, nis, f'{name} gate recovery after {limit} rejections'
 
     def _apply(self, z: np.ndarray, hx: np.ndarray, H: np.ndarray, R: np.ndarray) -> None:
         """filterpy's EKF update (Joseph form) with a precomputed linearisation."""
         self._ekf.update(z, HJacobian=lambda _x: H, Hx=lambda _x: hx, R=R)
+
+    def _inflate_to_admit(self, states: tuple, y: np.ndarray, H: np.ndarray, R: np.ndarray,
+                          threshold: float, S: np.ndarray) -> None:
+        """Grow the variance of ``states`` just enough that this scalar innovation passes the
+        gate (covariance matching: ``S' = y^2 / threshold``); the correlations are kept, scaled."""
+        target = float(y[0, 0] ** 2) / threshold
+        if target <= float(S[0, 0]):
+            return
+        P = self._ekf.P
+        mask = np.zeros(N_STATES)
+        mask[list(states)] = 1.0
+        u = H[0] * mask                             # part of H on the inflated states
+        w = H[0] - u
+        a, b = float(u @ P @ u), 2.0 * float(u @ P @ w)
+        c = float(w @ P @ w) + float(R[0, 0]) - target
+        if a <= 1e-300:
+            self._inflate(states)
+            return
+        # S(k) = a k^2 + b k + (c + target) with P -> D P D, D = k on ``states``: solve S = target
+        k = (-b + math.sqrt(max(b * b - 4.0 * a * c, 0.0))) / (2.0 * a)
+        k = max(k, 1.0)
+        s = np.ones(N_STATES)
+        for i in states:
+            s[i] = k
+        self._ekf.P = P * s[:, None] * s[None, :]
 
     def _inflate(self, states: tuple) -> None:
         """Re-initialise the uncertainty of ``states`` (decorrelated; P stays PSD)."""

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 
 from rollover_monitor.physics.model import RolloverModel
+from rollover_monitor.risk import heading_tilt
 from rollover_monitor.risk.levels import Level, LevelMachine, Thresholds
 from rollover_monitor.risk.rops_table import RopsEnergyTable
 from rollover_monitor.risk.stability import G, TipGeometry, effective_tilt
@@ -38,6 +39,7 @@ class RiskFigures:
     recommended_max_speed: float
     stop_request: bool
     reasons: list = field(default_factory=list)
+    tilt_rate_deg_s: float = math.nan    # heading- and turn-driven rate of the effective tilt, towards `side`
 
 
 class RiskAssessor:
@@ -57,7 +59,8 @@ class RiskAssessor:
         self.levels.reset()
 
     def assess(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
-               fault: bool = False, fault_reason: str = '') -> RiskFigures:
+               fault: bool = False, fault_reason: str = '', pitch: float = 0.0,
+               long_accel: float = 0.0) -> RiskFigures:
         if fault:
             level = self.levels.update(stamp_ns, math.nan, math.nan, math.nan, math.nan, True)
             stop = self.advice.stop_on_fault
@@ -71,7 +74,11 @@ class RiskAssessor:
         barrier = self.geo.barrier(tilt, g_eff)
         kinetic = self.geo.kinetic(rate)
         energy_margin = barrier - kinetic
-        ttr = self.geo.time_to_tip(tilt, rate, g_eff)
+        # time to rollover: the free pendulum about P1, or the heading sweeping the slope into
+        # roll (a turn on a slope), whichever comes first
+        ttr = min(self.geo.time_to_tip(tilt, rate, g_eff),
+                  heading_tilt.time_to_tip(roll, pitch, speed, yaw_rate, self.geo.tip_angle, long_accel))
+        tilt_rate = sign * heading_tilt.tilt_rate(roll, pitch, speed, yaw_rate, long_accel)
         slope = RopsEnergyTable.slope_of(roll, self.geo.tip_angle)
         e_rops, continuous = self.table.lookup(slope, max(kinetic - barrier, 0.0))
         ratio = e_rops / self.rating
@@ -79,7 +86,8 @@ class RiskAssessor:
         reasons = self._reasons(math.degrees(margin), ttr, energy_margin, ratio)
         vmax, stop = self._speed(level, roll, sign, yaw_rate)
         return RiskFigures(stamp_ns, 'right' if sign > 0 else 'left', math.degrees(tilt), math.degrees(margin),
-                           energy_margin, ttr, e_rops, ratio, continuous, level, vmax, stop, reasons)
+                           energy_margin, ttr, e_rops, ratio, continuous, level, vmax, stop, reasons,
+                           math.degrees(tilt_rate))
 
     def _reasons(self, margin_deg, ttr, energy_margin, ratio):
         th = self.levels.th

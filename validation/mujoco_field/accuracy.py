@@ -81,8 +81,9 @@ def _settings():
     return values, build_settings(values)
 
 
-def replay(name: str, bags: Path = BAGS) -> Run:
-    """Feed recording ``name`` to a Monitor (see module docstring)."""
+def replay(name: str, bags: Path = BAGS, probe=None) -> Run:
+    """Feed recording ``name`` to a Monitor (see module docstring); ``probe(t_s, output, monitor)``
+    is called after every IMU sample when given."""
     values, settings = _settings()
     tractor = load_tractor(REPO / 'config' / 'thesis_tractor.yaml')
     mon = Monitor(tractor, settings)
@@ -104,7 +105,7 @@ def replay(name: str, bags: Path = BAGS) -> Run:
                 k += 1
                 yield (st, 1, k, topic, flds)
 
-    kinds = {topics.CAN_SLOPE: 'slope', topics.CAN_WHEEL_SPEED: 'speed', topics.CAN_GROUND_SPEED: 'speed'}
+    kinds = conversions.TOPIC_KINDS          # the node's: slope, wheel_speed, ground_speed
     from rollover_monitor.recordings import bagmsg
     t, roll, pitch, speed, level = [], [], [], [], []
     next_tick = None
@@ -125,6 +126,8 @@ def replay(name: str, bags: Path = BAGS) -> Run:
                 pitch.append(e.pitch)
                 speed.append(e.speed)
                 level.append(int(out.level))
+                if probe is not None:
+                    probe(t[-1], out, mon)
             else:
                 msg = bagmsg.build(topics.INPUT_TOPICS[kind], item)
                 for meas in conversions.input_measurements(kinds[kind], msg):

@@ -7,8 +7,8 @@ pushes harder: the driven wheels spin up the slope and the tractor slides sidewa
 the wheel-based speed parts from the ground speed.
 
 Recorded every 5 ms (the IMU rate), from the engine only: the gyro and accelerometer of the
-IMU site (the accelerometer averaged over the five 1 ms steps, as a sensor's anti-alias filter
-does), the chassis attitude (ZYX roll, pitch, yaw), its forward ground speed (body-x velocity of
+IMU site (sampled at the 1 kHz engine rate, low-passed at 25 Hz as a MEMS IMU's digital
+filter does, then taken every 5th sample), the chassis attitude (ZYX roll, pitch, yaw), its forward ground speed (body-x velocity of
 the rear-axle centre) and the mean angular velocity of the rear wheels.
 """
 from __future__ import annotations
@@ -17,11 +17,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.signal import butter, lfilter, lfilter_zi
 
 import vehicle
 
 SUBSTEPS = 5            # 1 ms engine steps per IMU sample (200 Hz)
 CONTROL_EVERY = 4       # IMU samples per driver update (50 Hz)
+IMU_BANDWIDTH_HZ = 25.0 # the IMU's digital low-pass filter
 SETTLE_STEPS = 3000     # 3 s at rest (brakes on) before the recording starts
 
 
@@ -63,8 +65,7 @@ def run(route, duration_s: float, seed: int, mud=()):
     n = int(round(duration_s * 1000 / SUBSTEPS))
     out = {k: np.empty(n) for k in ('t', 'roll', 'pitch', 'yaw', 'speed', 'wheel_omega', 'x', 'y',
                                     'yaw_rate', 'friction', 'lateral_speed')}
-    out['gyro'] = np.empty((n, 3))
-    out['accel'] = np.empty((n, 3))
+    raw = np.empty((n * SUBSTEPS, 6))       # gyro, accelerometer at the 1 kHz engine rate
     idx = 0
     v_cmd = 0.0
     ht, L, r = vehicle.TRACK / 2, vehicle.WHEELBASE, vehicle.WHEEL_RADIUS
@@ -106,12 +107,9 @@ def run(route, duration_s: float, seed: int, mud=()):
             vw = v_cmd + push
             data.ctrl[act['drive_left']] = vw * (1 - ht * k) / r
             data.ctrl[act['drive_right']] = vw * (1 + ht * k) / r
-        acc = np.zeros(3)
-        gyro = np.zeros(3)
-        for _ in range(SUBSTEPS):
+        for k in range(SUBSTEPS):
             mujoco.mj_step(model, data)
-            acc += data.sensordata[3:6]
-            gyro += data.sensordata[0:3]
+            raw[i * SUBSTEPS + k] = data.sensordata[:6]
         roll, pitch, yaw = _rpy(data.xquat[chassis])
         mujoco.mju_quat2Mat(rot, data.xquat[chassis])
         R = rot.reshape(3, 3)
@@ -124,7 +122,11 @@ def run(route, duration_s: float, seed: int, mud=()):
         out['wheel_omega'][i] = 0.5 * (data.qvel[dof['rear_left']] + data.qvel[dof['rear_right']])
         out['x'][i], out['y'][i] = data.xpos[chassis, :2]
         out['yaw_rate'][i] = data.qvel[5]
-        out['gyro'][i] = gyro / SUBSTEPS
-        out['accel'][i] = acc / SUBSTEPS
         out['friction'][i] = model.geom_friction[ground, 0]
+    # the IMU's digital low-pass (2nd-order Butterworth, causal) at 1 kHz, then every 5th sample
+    b, a = butter(2, IMU_BANDWIDTH_HZ, fs=1.0 / vehicle.TIMESTEP)
+    zi = lfilter_zi(b, a)[:, None] * raw[0][None, :]
+    filt, _ = lfilter(b, a, raw, axis=0, zi=zi)
+    out['gyro'] = filt[SUBSTEPS - 1::SUBSTEPS, 0:3].copy()
+    out['accel'] = filt[SUBSTEPS - 1::SUBSTEPS, 3:6].copy()
     return out
