@@ -145,6 +145,12 @@ def check_value(name, value, source='parameters'):
         if (p.lo is not None and value < p.lo) or (p.hi is not None and value > p.hi):
             raise SettingsError(name, f'{value} is outside [{p.lo}, {p.hi}]', source)
         return value
+    if isinstance(d, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise SettingsError(name, f'must be an integer, got {value!r}', source)
+        if (p.lo is not None and value < p.lo) or (p.hi is not None and value > p.hi):
+            raise SettingsError(name, f'{value} is outside [{p.lo}, {p.hi}]', source)
+        return value
     if isinstance(d, list):
         if not isinstance(value, (list, tuple)) or len(value) != len(d) or not all(
                 isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value):

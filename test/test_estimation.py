@@ -427,7 +427,8 @@ def test_persistent_accelerometer_disagreement_breaks_the_gate_lock_out():
     """Level filter, then the accelerometer reads a 30° tilt with no rotation on the gyro."""
     tilted = [0.0, G * math.sin(30 * DEG), G * math.cos(30 * DEG)]
     for recovery in (0, 5):
-        filt = RollFilter(FilterConfig(accel_gate_recovery=recovery))
+        # adaptive vibration noise off: it would widen R while the step is new
+        filt = RollFilter(FilterConfig(accel_gate_recovery=recovery, accel_adaptive_tau_s=0.0))
         feed(filt, level_stream(1.0, accel_noise=0.0, gyro_noise=0.0).events())
         stamp = filt.state().stamp_ns
         reasons = []

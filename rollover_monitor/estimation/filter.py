@@ -465,7 +465,9 @@ class RollFilter:
             self._last_scalar[quantity] = stamp
             hx, h, r = self._scalar_model(quantity, var)
             z = np.array([[value]])
-            ok, nis, note = self._gate(name, z - hx, h, r)
+            # a wheel speed that disagrees for long is slip: re-admitting it opens the slip state
+            states = (I_S,) if quantity == 'wheel_speed' else None
+            ok, nis, note = self._gate(name, z - hx, h, r, states)
             if ok:
                 self._apply(z, hx, h, r)
                 self.counters[f'{name}_accepted'] += 1
@@ -726,20 +728,25 @@ class RollFilter:
                            dt: float) -> np.ndarray:
         """R of the accelerometer plus the vibration seen now (module docstring, adaptive noise).
 
-        An exponential mean (time constant ``accel_adaptive_tau_s``) of the squared innovation
-        per axis, each sample clipped at ``accel_adaptive_clip`` m/s^2, minus what the state
-        uncertainty and R already explain, is added to R's diagonal."""
+        The exponential variance (time constant ``accel_adaptive_tau_s``) of the innovation per
+        axis, each sample clipped at ``accel_adaptive_clip`` m/s^2, minus what the state
+        uncertainty and R already explain, is added to R's diagonal. A variance, not a mean
+        square: vibration is zero-mean and inflates R; a lasting disagreement (a wrong tilt, a
+        sensor fault) is a mean and stays for the gate."""
         tau = self._cfg.accel_adaptive_tau_s
         if tau <= 0.0:
             return R
         clip = self._cfg.accel_adaptive_clip
-        y2 = np.minimum(y[:, 0] ** 2, clip * clip)
+        y1 = np.clip(y[:, 0], -clip, clip)
         alpha = min(1.0, max(dt, 0.0) / tau)
         if self._accel_y2 is None:
+            self._accel_y1 = np.zeros(3)
             self._accel_y2 = np.diag(R).copy()
-        self._accel_y2 += alpha * (y2 - self._accel_y2)
+        self._accel_y1 += alpha * (y1 - self._accel_y1)
+        self._accel_y2 += alpha * (y1 * y1 - self._accel_y2)
+        var = self._accel_y2 - self._accel_y1 ** 2
         explained = np.diag(H @ self._ekf.P @ H.T) + np.diag(R)
-        extra = np.maximum(self._accel_y2 - explained, 0.0)
+        extra = np.maximum(var - explained, 0.0)
         return R + np.diag(extra)
 
     def _scalar_model(self, quantity: str, var: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -782,7 +789,7 @@ class RollFilter:
         return np.array([[std * std]])
 
     def _gate(self, name: str, y: np.ndarray, H: np.ndarray,
-              R: np.ndarray) -> tuple[bool, float, str]:
+              R: np.ndarray, states: Optional[tuple] = None) -> tuple[bool, float, str]:
         """NIS gate of innovation ``y``; returns (fuse it, nis, note).  Counts rejections."""
         S = H @ self._ekf.P @ H.T + R
         nis = float((y.T @ np.linalg.solve(S, y))[0, 0])
@@ -804,7 +811,7 @@ class RollFilter:
             c[f'{name}_rejected'] += 1
             return False, nis, f'{name} gated (NIS {nis:.1f} > {threshold:.1f})'
         if y.shape[0] == 1:
-            self._inflate_to_admit(_RECOVERY_STATES[name], y, H, R, threshold, S)
+            self._inflate_to_admit(states or _RECOVERY_STATES[name], y, H, R, threshold, S)
         else:
             self._inflate(_RECOVERY_STATES[name])
         self._consecutive[name] = 0
