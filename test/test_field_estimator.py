@@ -46,8 +46,6 @@ def test_short_run_never_more_than_5_deg_off():
     assert max(worst.values()) <= MAX_LIMIT_DEG, worst
 
 
-@pytest.mark.xfail(strict=True, reason='known gap: 5.5 deg roll / 6.4 deg pitch for about 1 s in the '
-                                       '4 m/s wheel spin of the mud patch at 190 s')
 def test_field_run_never_more_than_5_deg_off():
     worst = _worst(accuracy.replay('field'))
     assert max(worst.values()) <= MAX_LIMIT_DEG, worst

@@ -23,7 +23,8 @@ class FilterConfig:
       initial 1-sigma) and ``long_accel_tau_s`` (s, its Gauss-Markov time constant): without
       a CAN speed, v̇ and pitch are told apart only by this prior (f_x = v̇ - g·sinθ), so a
       short τ lets the average f_x pin the pitch; ``gyro_bias_psd``
-      (rad²/s³; 1e-6 lets the bias wander ~0.01 rad/s in 100 s).
+      (rad²/s³; 1e-7 lets the bias wander ~0.003 rad/s in 100 s, a MEMS gyro's bias
+      instability; 1e-6 let a weakly observed z bias run off on long slopes).
     Measurement noise (1-sigma):
       ``gyro_noise_std`` (rad/s) and ``accel_noise_std`` (m/s²) are used when a sample has no
       covariance; ``accel_model_noise_std`` (m/s²) is always added (vibration, lever arm,
@@ -60,7 +61,7 @@ class FilterConfig:
     yaw_accel_psd: float = 2.0
     long_accel_std: float = 0.5
     long_accel_tau_s: float = 1.0
-    gyro_bias_psd: float = 1e-6
+    gyro_bias_psd: float = 1e-7
 
     gyro_noise_std: float = 0.005
     accel_noise_std: float = 0.05

@@ -19,9 +19,9 @@ p50 ≈ 110 µs, p99 ≈ 225 µs; ``update_scalar`` p50 ≈ 75 µs, p99 ≈ 160 
 
 State (base frame, REP-103; index constants ``I_*``)
 ----------------------------------------------------
-``x = [φ, θ, p, q, r, v, a, b_x, b_y, b_z]``: Euler roll and pitch (ZYX, rad), body rates
-(rad/s), forward speed v (m/s, signed), forward acceleration a = v̇ (m/s²), gyro biases
-(rad/s).  Sign conventions are derived in ``rollover_monitor.estimation.frames``: positive
+``x = [φ, θ, p, q, r, v, a, b_x, b_y, b_z, s]``: Euler roll and pitch (ZYX, rad), body rates
+(rad/s), forward ground speed v (m/s, signed), forward acceleration a = v̇ (m/s²), gyro biases
+(rad/s), wheel slip s (m/s: wheel-based speed minus ground speed).  Sign conventions are derived in ``rollover_monitor.estimation.frames``: positive
 roll = right side down, positive pitch = nose down, r > 0 = turning left.
 
 Process model (continuous time; discretised per step of at most ``max_predict_step_s``)::
@@ -30,6 +30,7 @@ Process model (continuous time; discretised per step of at most ``max_predict_st
     ṗ, q̇, ṙ = white noise (PSDs roll/pitch/yaw_accel_psd)             (rate random walks)
     v̇ = a,  ȧ = -a/τ + white noise (PSD 2σ²/τ: σ = long_accel_std, τ = long_accel_tau_s)
     ḃ = white noise (gyro_bias_psd)                                   (bias random walks)
+    ṡ = -s/τ_s + white noise (PSD 2σ_s²/τ_s: wheel_slip_std, wheel_slip_tau_s)
 
 The (φ, p), (θ, q) and (v, a) pairs get the standard white-noise-acceleration Q blocks
 ``S·[[dt³/3, dt²/2], [dt²/2, dt]]``.
@@ -49,9 +50,18 @@ Measurement models
   vertical velocity, and the IMU lever arm (tangential ``ṗ×l`` and ``ω×(ω×l)`` terms);
   ``accel_model_noise_std`` is always added to the sensor covariance to cover them and the
   engine/ground vibration.
-* CAN slope sensor: ``z = φ`` or ``z = θ`` (absolute, same convention; a slope sensor is
-  itself accelerometer-based, so in a sustained turn it disagrees with the modelled roll and
-  the gate rejects it).  CAN speed: ``z = v``.
+* CAN slope sensor (``can_slope_compensated=False``, the default): an accelerometer-based
+  inclinometer reads the tilt of the specific force, ``z_roll = atan2(f_y, f_z)``,
+  ``z_pitch = atan2(-f_x, hypot(f_y, f_z))`` with f from the accelerometer model above (so a
+  turn's push and a forward acceleration are part of what it reads, as they are on the
+  machine); with ``can_slope_compensated=True``: ``z = φ`` or ``z = θ``.
+* CAN speed: a wheel-based speed (``quantity='wheel_speed'``) is ``z = v + s``, with extra
+  noise where slip is expected (1-sigma ``wheel_slip_turn_gain·|v·r| +
+  wheel_slip_slope_gain·|v|·sin(|φ|+|θ|)``); a ground (radar) speed or a plain ``'speed'``
+  is ``z = v``.
+* Adaptive accelerometer noise: the running variance of each axis' innovation (time constant
+  ``accel_adaptive_tau_s``), less what P and R explain, is added to R: zero-mean vibration
+  widens R, a lasting bias (a wrong tilt) does not.
 
 Observability notes: b_x and b_y are learned from the accelerometer/slope sensor through the
 integrated rates; b_z is only observable while moving (through ``v·r``), at standstill the
@@ -78,11 +88,18 @@ Timing, gating, validation
   ``counters['<input>_invalid']``; update methods never raise on data.
 * Gate: NIS > chi2.ppf(``gate_probability``, dim) rejects the measurement
   (``['<input>_rejected']``).  To avoid a lock-out (a real sudden roll rejected forever), after
-  ``<input>_gate_recovery`` consecutive rejections (0 = never) the next one re-inflates the
-  covariance of the states it observes and is fused (``['<input>_gate_recovered']``).
-  Defaults: gyro 1 (one glitch is dropped, a real roll-rate step costs one sample),
-  accelerometer 200 (a rollover's own tipping accelerations must not pull the tilt for a
-  second), CAN speed 10, CAN roll/pitch 0 (the IMU is primary).
+  ``<input>_gate_recovery`` consecutive rejections (0 = never) the next one is fused
+  (``['<input>_gate_recovered']``): for a scalar (CAN) input the covariance of the states it
+  observes is scaled just enough that it passes the gate (covariance matching; a wheel speed
+  opens the slip state, not the ground speed), for the gyro and the accelerometer those states
+  are re-inflated.  Defaults: gyro 1 (one glitch is dropped, a real roll-rate step costs one
+  sample), accelerometer 200 (a rollover's own tipping accelerations must not pull the tilt
+  for a second), CAN speed 10, CAN roll/pitch 20 (2 s at 10 Hz).
+* Streaks and consistency (stable names): ``counters['<input>_streak']`` (consecutive
+  rejections now), ``['<input>_max_streak']`` (longest), ``['wheel_slip_samples']`` (wheel
+  speeds fused with |s| > ``slip_report_m_s``); ``nis_means()`` (time-averaged NIS per gated
+  input) and ``consistency()`` (all of these plus ``wheel_slip_m_s`` and ``inconsistent``, the
+  disagreements now by name) for diagnostics.
 * Gyro and accelerometer parts of an IMU sample are gated separately, each by its own
   marginal NIS, then fused in one 6-dim update when both pass (a bump may spoil the
   accelerometer while the gyro stays good); ``imu_accepted`` counts samples with both parts
