@@ -94,15 +94,15 @@ rollover_monitor:
       wheel_slip_tau_s: 1.0
       # time constant of the vibration added to the accelerometer noise (s; 0 disables) [0 .. 60] [read-only]
       accel_adaptive_tau_s: 2.0
-      # gyro rejections in a row before it is re-admitted [1 .. 100000] [read-only]
+      # gyro rejections in a row before it is re-admitted (0: never) [read-only]
       gyro_gate_recovery: 1
-      # accelerometer rejections in a row before it is re-admitted [1 .. 100000] [read-only]
+      # accelerometer rejections in a row before it is re-admitted (0: never) [read-only]
       accel_gate_recovery: 200
-      # CAN roll rejections in a row before it is re-admitted [1 .. 100000] [read-only]
+      # CAN roll rejections in a row before it is re-admitted (0: never) [read-only]
       can_roll_gate_recovery: 20
-      # CAN pitch rejections in a row before it is re-admitted [1 .. 100000] [read-only]
+      # CAN pitch rejections in a row before it is re-admitted (0: never) [read-only]
       can_pitch_gate_recovery: 20
-      # CAN speed rejections in a row before it is re-admitted [1 .. 100000] [read-only]
+      # CAN speed rejections in a row before it is re-admitted (0: never) [read-only]
       can_speed_gate_recovery: 10
     diagnostics:
       # period of /diagnostics (s); also sent at once on a level change [0.05 .. 10]

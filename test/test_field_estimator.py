@@ -144,3 +144,12 @@ def test_inclinometer_step_is_gated_then_readmitted_with_a_bounded_streak():
     assert c['can_roll_gate_recovered'] > 0
     assert 0 < c['can_roll_max_streak'] <= filt.config.can_roll_gate_recovery
     assert 'can_roll_max_streak' in filt.consistency()
+
+
+def test_wheel_slip_is_reported_as_slip_not_as_a_fault(run):
+    """The mud patches: wheel speeds fused while the estimated slip exceeds the report level are
+    counted, and the speed input never went silent (no SENSOR_FAULT, see above)."""
+    assert run.counters['wheel_slip_samples'] > 0
+    assert 'wheel_slip_m_s' in run.monitor.filter.consistency()
+    speed = run.monitor.inputs['speed']
+    assert speed.rejected == speed.reasons.get('gated', 0)      # only disagreement, never invalid
