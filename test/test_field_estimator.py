@@ -153,3 +153,30 @@ def test_wheel_slip_is_reported_as_slip_not_as_a_fault(run):
     assert 'wheel_slip_m_s' in run.monitor.filter.consistency()
     speed = run.monitor.inputs['speed']
     assert speed.rejected == speed.reasons.get('gated', 0)      # only disagreement, never invalid
+
+
+def test_wheel_spin_is_taken_by_the_slip_and_reported_without_saw_tooth():
+    """Straight run at 3 m/s on level ground; the wheels then spin 2 m/s faster for 3 s while the
+    IMU feels no acceleration. The slip state takes the jump (reported as 'wheel slip'), the
+    ground speed stays between ground and wheel speed with no saw-tooth, the streak is bounded."""
+    from rollover_monitor.estimation.filter import RollFilter
+    from rollover_monitor.estimation.samples import ImuSample, ScalarMeasurement
+    filt = RollFilter()
+    g = 9.80665
+    speeds, reported = [], False
+    for k in range(200 * 12):                     # 12 s at 200 Hz, wheel speed at 20 Hz
+        t = k * 5_000_000
+        filt.update_imu(ImuSample(t, [0.0, 0.0, 0.0], [0.0, 0.0, g]))
+        if k % 10 == 3:
+            spin = 2.0 if 200 * 6 <= k < 200 * 9 else 0.0
+            filt.update_scalar(ScalarMeasurement(t + 1_000_000, 'wheel_speed', 3.0 + spin))
+            if spin and 'wheel slip' in filt.consistency()['inconsistent']:
+                reported = True
+        if 200 * 6 <= k < 200 * 9:
+            speeds.append(filt.state().speed)
+    speeds = np.asarray(speeds)
+    assert reported
+    assert filt.counters['can_speed_max_streak'] <= filt.config.can_speed_gate_recovery
+    assert speeds.min() > 2.8 and speeds.max() < 5.0         # never beyond the wheel speed
+    assert speeds[200] < 4.0             # one second into the spin: mostly slip (slip time constant 1 s)
+    assert np.sum(np.diff(speeds) < -0.05) == 0              # no saw-tooth (no drop > 5 cm/s per sample)

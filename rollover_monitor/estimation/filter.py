@@ -843,7 +843,8 @@ class RollFilter:
     def _inflate_to_admit(self, states: tuple, y: np.ndarray, H: np.ndarray, R: np.ndarray,
                           threshold: float, S: np.ndarray) -> None:
         """Grow the variance of ``states`` just enough that this scalar innovation passes the
-        gate (covariance matching: ``S' = y^2 / threshold``); the correlations are kept, scaled."""
+        gate (covariance matching: ``S' = y^2 / threshold``): one state is decorrelated and given
+        that variance; several are scaled together (congruence, correlations kept)."""
         target = float(y[0, 0] ** 2) / threshold
         if target <= float(S[0, 0]):
             return
@@ -856,6 +857,17 @@ class RollFilter:
         c = float(w @ P @ w) + float(R[0, 0]) - target
         if a <= 1e-300:
             self._inflate(states)
+            return
+        if len(states) == 1:
+            # one state: decorrelate it and give it the variance that makes S = target, so the
+            # update moves that state alone (a re-admitted wheel speed opens the slip, not v)
+            i = states[0]
+            var = (target - float(w @ P @ w) - float(R[0, 0])) / float(H[0, i]) ** 2
+            P = P.copy()
+            P[i, :] = 0.0
+            P[:, i] = 0.0
+            P[i, i] = max(var, float(self._ekf.P[i, i]))
+            self._ekf.P = P
             return
         # S(k) = a k^2 + b k + (c + target) with P -> D P D, D = k on ``states``: solve S = target
         k = (-b + math.sqrt(max(b * b - 4.0 * a * c, 0.0))) / (2.0 * a)
