@@ -97,6 +97,21 @@ PARAMS: list[Param] = [
           'accelerometer reading at or beyond this is saturated (m/s^2)', 1.0, 2000.0),
     Param('filter.max_gap_s', _F.max_gap_s, 'an IMU gap longer than this resets the filter (s)', 0.001, 10.0),
     Param('filter.model_centripetal', _F.model_centripetal, 'model the centripetal acceleration (speed x yaw rate)'),
+    Param('filter.can_slope_compensated', _F.can_slope_compensated,
+          'the CAN slope sensor reports roll/pitch itself (false: it reads the tilt of the specific force, turns included)'),
+    Param('filter.wheel_slip_std', _F.wheel_slip_std, 'wheel slip (wheel minus ground speed) 1-sigma (m/s)', 1e-3, 10.0),
+    Param('filter.wheel_slip_tau_s', _F.wheel_slip_tau_s, 'time constant of the wheel slip (s)', 0.01, 60.0),
+    Param('filter.accel_adaptive_tau_s', _F.accel_adaptive_tau_s,
+          'time constant of the vibration added to the accelerometer noise (s; 0 disables)', 0.0, 60.0),
+    Param('filter.gyro_gate_recovery', _F.gyro_gate_recovery, 'gyro rejections in a row before it is re-admitted (0: never)'),
+    Param('filter.accel_gate_recovery', _F.accel_gate_recovery,
+          'accelerometer rejections in a row before it is re-admitted (0: never)'),
+    Param('filter.can_roll_gate_recovery', _F.can_roll_gate_recovery,
+          'CAN roll rejections in a row before it is re-admitted (0: never)'),
+    Param('filter.can_pitch_gate_recovery', _F.can_pitch_gate_recovery,
+          'CAN pitch rejections in a row before it is re-admitted (0: never)'),
+    Param('filter.can_speed_gate_recovery', _F.can_speed_gate_recovery,
+          'CAN speed rejections in a row before it is re-admitted (0: never)'),
     Param('diagnostics.period_s', 1.0, 'period of /diagnostics (s); also sent at once on a level change', 0.05, 10.0, False),
     Param('blackbox.enabled', True, 'write a bag around every WARNING or worse', read_only=False),
     Param('blackbox.pre_s', 10.0, 'seconds kept before the event', 0.0, 120.0),
@@ -126,6 +141,12 @@ def check_value(name, value, source='parameters'):
         value = float(value)
         if not math.isfinite(value):
             raise SettingsError(name, 'must be finite', source)
+        if (p.lo is not None and value < p.lo) or (p.hi is not None and value > p.hi):
+            raise SettingsError(name, f'{value} is outside [{p.lo}, {p.hi}]', source)
+        return value
+    if isinstance(d, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise SettingsError(name, f'must be an integer, got {value!r}', source)
         if (p.lo is not None and value < p.lo) or (p.hi is not None and value > p.hi):
             raise SettingsError(name, f'{value} is outside [{p.lo}, {p.hi}]', source)
         return value

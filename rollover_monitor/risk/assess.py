@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 
 from rollover_monitor.physics.model import RolloverModel
+from rollover_monitor.risk import heading_tilt
 from rollover_monitor.risk.levels import Level, LevelMachine, Thresholds
 from rollover_monitor.risk.rops_table import RopsEnergyTable
 from rollover_monitor.physics.axis3d import SIDES, planar_section
@@ -39,6 +40,7 @@ class RiskFigures:
     recommended_max_speed: float
     stop_request: bool
     reasons: list = field(default_factory=list)
+    tilt_rate_deg_s: float = math.nan    # heading- and turn-driven rate of the effective tilt, towards `side`
 
 
 class RiskAssessor:
@@ -67,8 +69,10 @@ class RiskAssessor:
         self.levels.reset()
 
     def assess(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
-               fault: bool = False, fault_reason: str = '', pitch: float = 0.0, pitch_rate: float = 0.0) -> RiskFigures:
-        """Risk figures of one estimate. Pitch and pitch rate count with a 3D tipping axis only."""
+               fault: bool = False, fault_reason: str = '', pitch: float = 0.0, pitch_rate: float = 0.0,
+               long_accel: float = 0.0) -> RiskFigures:
+        """Risk figures of one estimate. Pitch and pitch rate move the tilt about a 3D tipping axis;
+        pitch, speed, yaw rate and longitudinal acceleration give the heading-driven tilt rate."""
         if fault:
             level = self.levels.update(stamp_ns, math.nan, math.nan, math.nan, math.nan, True)
             stop = self.advice.stop_on_fault
@@ -91,14 +95,19 @@ class RiskAssessor:
         barrier = geo.barrier(tilt, g_eff)
         kinetic = geo.kinetic(rate)
         energy_margin = barrier - kinetic
-        ttr = geo.time_to_tip(tilt, rate, g_eff)
+        # time to rollover: the free pendulum about the tipping axis, or the heading sweeping the
+        # slope into roll (a turn on a slope), whichever comes first
+        ttr = min(geo.time_to_tip(tilt, rate, g_eff),
+                  heading_tilt.time_to_tip(roll, pitch, speed, yaw_rate, geo.tip_angle, long_accel))
+        tilt_rate = sign * heading_tilt.tilt_rate(roll, pitch, speed, yaw_rate, long_accel)
         e_rops, continuous = table.lookup(slope, max(kinetic - barrier, 0.0))
         ratio = e_rops / self.rating
         level = self.levels.update(stamp_ns, math.degrees(margin), ttr, energy_margin, ratio, False)
         reasons = self._reasons(math.degrees(margin), ttr, energy_margin, ratio)
         vmax, stop = self._speed(level, roll, sign, yaw_rate)
         return RiskFigures(stamp_ns, 'right' if sign > 0 else 'left', math.degrees(tilt), math.degrees(margin),
-                           energy_margin, ttr, e_rops, ratio, continuous, level, vmax, stop, reasons)
+                           energy_margin, ttr, e_rops, ratio, continuous, level, vmax, stop, reasons,
+                           math.degrees(tilt_rate))
 
     def _reasons(self, margin_deg, ttr, energy_margin, ratio):
         th = self.levels.th
