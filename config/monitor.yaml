@@ -11,6 +11,10 @@ rollover_monitor:
     dbc_file: ""
     # hardware_id of the diagnostics (machine name or serial) [read-only]
     hardware_id: "tractor"
+    # frame_id of the outputs (the machine body frame, REP-105 base_link) [read-only]
+    base_frame: "base_link"
+    # expected frame_id of the IMU messages (empty: not checked); others are rejected [read-only]
+    imu_frame: ""
     can:
       # read J1939 slope and speed from a CAN bus or log [read-only]
       enabled: true
@@ -31,6 +35,20 @@ rollover_monitor:
       require_speed: true
       # a stale CAN slope is a SENSOR FAULT (else a warning diagnostic) [read-only]
       require_slope: false
+      # a faulted input counts as valid again only after this long of valid, advancing data (s) [0 .. 10] [read-only]
+      recovery_hold_s: 0.5
+      # a header stamp further than this from the node clock (ahead or behind) is rejected (s) [0.01 .. 60] [read-only]
+      stamp_window_s: 1.0
+      # stamp - arrival offset beyond this turns the input diagnostic WARN (s) [0 .. 60] [read-only]
+      stamp_offset_warn_s: 0.1
+      # expected IMU rate: rate check and stamp-gap loss count (Hz) [1 .. 2000] [read-only]
+      imu_rate_hz: 100.0
+      # expected rate of each CAN input (Hz) [0.1 .. 1000] [read-only]
+      can_rate_hz: 10.0
+      # an input arriving below this share of its expected rate is WARN [0 .. 1] [read-only]
+      min_rate_fraction: 0.5
+      # share of lost messages (DDS message_lost + stamp gaps) above which the input is WARN [0 .. 1] [read-only]
+      max_loss_fraction: 0.05
     thresholds:
       # static margin at or below which CAUTION (deg) [0 .. 90] [read-only]
       caution_margin_deg: 18.0

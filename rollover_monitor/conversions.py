@@ -88,8 +88,8 @@ def can_value_messages(values, frame_id: str = 'base_link') -> list:
 
 
 # ---------------------------------------------------------------- monitor outputs -> messages
-def output_messages(out) -> list:
-    """The typed topics of one monitor output (not /diagnostics)."""
+def output_messages(out, frame_id: str = 'base_link') -> list:
+    """The typed topics of one monitor output (not /diagnostics); `frame_id`: the base frame."""
     r, e, s = out.risk, out.estimate, out.stamp_ns
     f64 = 'std_msgs/msg/Float64'
     eff = math.nan
@@ -105,7 +105,7 @@ def output_messages(out) -> list:
         (topics.MAX_SPEED, f64, s, {'data': float(r.recommended_max_speed)}),
         (topics.STOP, 'std_msgs/msg/Bool', s, {'data': bool(r.stop_request)}),
         (topics.TILT, 'geometry_msgs/msg/Vector3Stamped', s,
-         {'header': header(s), 'vector': {'x': float(e.roll), 'y': float(e.pitch), 'z': float(eff)}}),
+         {'header': header(s, frame_id), 'vector': {'x': float(e.roll), 'y': float(e.pitch), 'z': float(eff)}}),
     ]
     return msgs
 

@@ -1,12 +1,23 @@
 """The monitor: one update function shared by the rclpy node, the replay and the tests.
 
 Plain values in (an IMU sample, a decoded CAN value, a clock tick), plain values out (the
-estimate, the risk figures, the level, diagnostics as data). Time is the inputs' stamps only:
-the same inputs give the same outputs, live or replayed.
+estimate, the risk figures, the level, diagnostics as data). No wall clock: the same inputs
+give the same outputs, live or replayed.
+
+Two times, one clock. Every input comes with its header stamp and its *arrival* time on the
+monitor's clock (the node: its ROS clock on receipt; the replay: the bag's receive time). The
+filter runs on header stamps (the physics of the samples); silence, timeouts, hold times and
+the black box run on arrival time (a clock no sender can push). The offset stamp - arrival is
+reported per input (like diagnostic_updater's TimeStampStatus); a stamp further than
+``inputs.stamp_window_s`` from the clock is rejected and counted, and so is a stamp that does
+not advance (a stuck driver, a re-sent sample): neither reaches the filter or the levels.
 
 Inputs: 'imu' (required), 'speed' (CAN wheel or ground speed), 'slope' (CAN roll and pitch).
-A required input silent past its timeout, or an estimator not yet initialised, is a
-SENSOR_FAULT: the monitor never reports OK on data it does not have.
+A required input is *absent* when it has no valid sample within its timeout, and stays so
+until it has delivered valid, advancing data for ``inputs.recovery_hold_s``: then, and while
+the estimator is not initialised, the level is SENSOR_FAULT. A measurement the filter gates is
+an inconsistency between sensors (wheel slip, a bump), reported in its own diagnostic; the
+sensor is alive and no fault follows.
 """
 from __future__ import annotations
 
@@ -23,11 +34,19 @@ from rollover_monitor.settings import MonitorSettings
 # diagnostic_msgs/DiagnosticStatus levels
 DIAG_OK, DIAG_WARN, DIAG_ERROR, DIAG_STALE = 0, 1, 2, 3
 INPUTS = ('imu', 'speed', 'slope')
-_FUTURE_TOLERANCE_S = 1.0   # data stamped further ahead of the clock than this counts as missing
+#: an arrival this far behind the monitor clock is a new time line (a looping player, a
+#: restarted sim clock): every arrival-based time is shifted with it; smaller steps back are
+#: taken as the clock (jitter between sources)
+CLOCK_JUMP_NS = 1_000_000_000
+_RATE_WINDOW_NS = 1_000_000_000
 _QUANTITY_INPUT = {'roll': 'slope', 'pitch': 'slope', 'speed': 'speed', 'wheel_speed': 'speed',
                    'ground_speed': 'speed'}
+# filter gate names of each input's measurements (the consistency diagnostic)
+_GATES = ('gyro', 'accel', 'can_roll', 'can_pitch', 'can_speed')
 # A frozen copy of a measurement with another quantity (the filter knows 'speed' only).
 _as_speed = dataclasses.replace
+# Reasons a sample is rejected before the filter sees it
+STAMP_REASONS = ('stamp_not_advancing', 'stamp_ahead', 'stamp_behind', 'wrong_frame')
 
 
 @dataclass
@@ -43,7 +62,7 @@ class Diagnostic:
 
 @dataclass
 class MonitorOutput:
-    stamp_ns: int
+    stamp_ns: int               # header stamp of the input (tick: the clock)
     level: Level
     risk: RiskFigures
     estimate: Estimate
@@ -51,6 +70,7 @@ class MonitorOutput:
     accepted: bool = True
     reason: str = 'ok'
     events: list = field(default_factory=list)
+    clock_ns: int = 0           # the monitor clock (arrival time) of this step
 
 
 @dataclass
@@ -59,8 +79,33 @@ class _InputState:
     accepted: int = 0
     rejected: int = 0
     reasons: dict = field(default_factory=dict)
-    last_valid_ns: int | None = None
+    lost: int = 0                       # reported by the transport (DDS message_lost)
+    missed: int = 0                     # stamp gaps longer than 1.5 expected periods
+    last_valid_ns: int | None = None    # arrival of the last valid sample
+    valid_since_ns: int | None = None   # arrival where the current unbroken valid run began
+    last_stamp_ns: int | None = None    # header stamp of the last sample that passed the stamp checks
+    offset_ns: int | None = None        # stamp - arrival of the last sample
+    offset_min_ns: int | None = None    # extremes since the last report
+    offset_max_ns: int | None = None
     reported_rejected: int = 0
+    reported_loss: int = 0
+    reported_received: int = 0
+    window_start_ns: int | None = None  # rate window
+    window_received: int = 0
+    rate_hz: float | None = None
+
+
+def _stamp_int(stamp) -> int | None:
+    """A non-negative integer stamp, or None."""
+    if isinstance(stamp, bool):
+        return None
+    try:
+        s = int(stamp)
+    except (TypeError, ValueError, OverflowError):
+        return None
+    if s != stamp or s < 0:
+        return None
+    return s
 
 
 class Monitor:
@@ -70,160 +115,286 @@ class Monitor:
         self.filter = RollFilter(settings.filter)
         self.risk = RiskAssessor(tractor, settings.thresholds, settings.advice)
         self.inputs = {name: _InputState() for name in INPUTS}
-        self.timeouts = {'imu': settings.inputs.imu_timeout_s, 'speed': settings.inputs.speed_timeout_s,
-                         'slope': settings.inputs.slope_timeout_s}
-        self.required = {'imu': True, 'speed': settings.inputs.require_speed,
-                         'slope': settings.inputs.require_slope}
+        pol = settings.inputs
+        self.timeouts = {'imu': pol.imu_timeout_s, 'speed': pol.speed_timeout_s, 'slope': pol.slope_timeout_s}
+        self.required = {'imu': True, 'speed': pol.require_speed, 'slope': pol.require_slope}
+        self.expected_hz = {'imu': pol.imu_rate_hz, 'speed': pol.can_rate_hz, 'slope': pol.can_rate_hz}
+        self._timeout_ns = {k: int(round(v * 1e9)) for k, v in self.timeouts.items()}
+        self._hold_ns = int(round(pol.recovery_hold_s * 1e9))
+        self._window_ns = int(round(pol.stamp_window_s * 1e9))
         self.last: MonitorOutput | None = None
         self.clock_ns: int | None = None
         self.time_resets = 0
-        self.level_changes = []      # (stamp_ns, old, new)
+        self.clock_jumps = 0
+        self.level_changes = []      # (clock_ns, old, new)
         self._last_ground_speed_ns: int | None = None
+        self._gate_seen = dict.fromkeys(_GATES, 0)
+        self._gate_streak = dict.fromkeys(_GATES, 0)
+        self._gate_reported: dict = {}
+        self._imu_offset_ns = 0               # stamp - arrival of the last IMU sample the filter took
 
     # ---------------------------------------------------------------- inputs
-    def update_imu(self, sample: ImuSample) -> MonitorOutput:
+    def update_imu(self, sample: ImuSample, arrival_ns: int | None = None, frame_id: str | None = None) -> MonitorOutput:
+        """One IMU sample that arrived at `arrival_ns` on the monitor clock (None: at its stamp)."""
+        now = self._arrive(sample.stamp_ns, arrival_ns)
+        st = self.inputs['imu']
+        want = self.settings.imu_frame
+        if want and frame_id is not None and frame_id != want:
+            return self._reject('imu', st, now, 'wrong_frame', sample.stamp_ns)
+        why = self._stamp_check(st, sample.stamp_ns, now)
+        if why:
+            return self._reject('imu', st, now, why, sample.stamp_ns)
         res = self.filter.update_imu(sample)
         events = []
-        stamp = self._stamp_of(sample.stamp_ns)
         if res.reason == 'time_reset':
+            # Only a new time line gets here (a stamp not newer is refused above): the filter
+            # starts again from this sample; the level keeps its own rules (no reset).
             self.time_resets += 1
-            self.risk.reset()
             events.append(f'filter reset: {res.detail}')
-            self.clock_ns = stamp          # re-base the monitor clock on the new time line
-        self._count('imu', res, stamp)
-        return self._assess(stamp, 'imu', res.accepted, res.reason, events)
+        self._gates(res)
+        stamp = _stamp_int(sample.stamp_ns)
+        if stamp is not None and (res.accepted or res.reason in ('time_reset', 'gated')):
+            self._imu_offset_ns = stamp - now
+        self._count('imu', st, res.accepted or res.reason in ('time_reset', 'gated'), res.reason, stamp, now)
+        return self._assess(now if stamp is None else stamp, now, 'imu', res.accepted, res.reason, events)
 
-    def update_measurement(self, meas: ScalarMeasurement) -> MonitorOutput:
+    def update_measurement(self, meas: ScalarMeasurement, arrival_ns: int | None = None) -> MonitorOutput:
         """A decoded CAN value. Speed may come as 'wheel_speed' or 'ground_speed': ground speed
         (no wheel slip) is preferred; a wheel speed arriving while a ground speed is fresh is
         processed but not fused (counted as 'superseded')."""
         name = _QUANTITY_INPUT.get(meas.quantity, 'slope')
-        stamp = self._stamp_of(meas.stamp_ns)
+        now = self._arrive(meas.stamp_ns, arrival_ns)
+        st = self.inputs[name]
+        if _stamp_int(meas.stamp_ns) is not None:
+            off = int(meas.stamp_ns) - now
+            st.offset_ns = off
+            st.offset_min_ns = off if st.offset_min_ns is None else min(st.offset_min_ns, off)
+            st.offset_max_ns = off if st.offset_max_ns is None else max(st.offset_max_ns, off)
+            if abs(off) > self._window_ns:
+                return self._reject(name, st, now, 'stamp_ahead' if off > 0 else 'stamp_behind', meas.stamp_ns)
+        stamp = _stamp_int(meas.stamp_ns)
+        stamp = now if stamp is None else stamp
+        if meas.quantity == 'wheel_speed' and self._ground_speed_fresh(now):
+            self._count(name, st, True, 'superseded', stamp, now)
+            return self._assess(stamp, now, name, True, 'superseded', [])
         ground = meas.quantity == 'ground_speed'
-        if meas.quantity == 'wheel_speed' and self._ground_speed_fresh(stamp):
-            st = self.inputs[name]
-            st.received += 1
-            st.accepted += 1
-            st.reasons['superseded'] = st.reasons.get('superseded', 0) + 1
-            return self._assess(stamp, name, True, 'superseded', [])
         if meas.quantity in ('wheel_speed', 'ground_speed'):
             meas = _as_speed(meas, quantity='speed')
+        # CAN values are stamped on the node clock; the filter runs on the IMU's stamps: place
+        # the value on the IMU's time line by the IMU's current stamp offset.
+        imu_off = self._imu_offset_ns
+        if imu_off and _stamp_int(meas.stamp_ns) is not None and meas.stamp_ns + imu_off >= 0:
+            meas = dataclasses.replace(meas, stamp_ns=int(meas.stamp_ns) + imu_off)
         res = self.filter.update_scalar(meas)
         if res.accepted and ground:
-            self._last_ground_speed_ns = stamp
-        self._count(name, res, stamp)
-        return self._assess(stamp, name, res.accepted, res.reason, [])
+            self._last_ground_speed_ns = now
+        self._gates(res)
+        # gated: an inconsistency between sensors, not a silent sensor (the consistency status)
+        self._count(name, st, res.accepted or res.reason == 'gated', res.reason, stamp, now)
+        return self._assess(stamp, now, name, res.accepted, res.reason, [])
 
-    def _ground_speed_fresh(self, stamp) -> bool:
+    def message_lost(self, name: str, count: int) -> None:
+        """Messages of input `name` the transport reports lost (rclpy's message_lost event)."""
+        if name in self.inputs and count > 0:
+            self.inputs[name].lost += int(count)
+
+    def _ground_speed_fresh(self, now) -> bool:
         last = self._last_ground_speed_ns
-        return last is not None and 0 <= (stamp - last) * 1e-9 <= self.timeouts['speed']
+        return last is not None and 0 <= now - last <= self._timeout_ns['speed']
 
     def tick(self, now_ns: int) -> MonitorOutput:
-        """Re-evaluate staleness at `now_ns` (a clock tick without new data). A clock that went
-        backwards (a looping player, a stamp from the future earlier) re-bases the monitor clock."""
-        self.clock_ns = int(now_ns)
-        return self._assess(self.clock_ns, 'tick', True, 'ok', [])
+        """Re-evaluate staleness at `now_ns` on the monitor clock (a tick without new data)."""
+        now = self._arrive(now_ns, now_ns)
+        return self._assess(now, now, 'tick', True, 'ok', [])
+
+    # ---------------------------------------------------------------- clock
+    def _arrive(self, stamp_ns, arrival_ns) -> int:
+        """The monitor clock at an input: its arrival time (or its stamp when no arrival is given,
+        or the clock when neither is usable). The clock never runs backwards by small steps; a
+        large step back is a new time line and shifts every arrival-based time with it."""
+        t = _stamp_int(arrival_ns if arrival_ns is not None else stamp_ns)
+        if t is None:
+            return self.clock_ns if self.clock_ns is not None else 0
+        if self.clock_ns is None:
+            self.clock_ns = t
+        elif t < self.clock_ns - CLOCK_JUMP_NS:
+            self._shift(t - self.clock_ns)
+            self.clock_ns = t
+        elif t > self.clock_ns:
+            self.clock_ns = t
+        return self.clock_ns
+
+    def _shift(self, delta: int) -> None:
+        self.clock_jumps += 1
+        for st in self.inputs.values():
+            for f in ('last_valid_ns', 'valid_since_ns', 'window_start_ns'):
+                v = getattr(st, f)
+                if v is not None:
+                    setattr(st, f, v + delta)
+            st.last_stamp_ns = None          # stamps of the old time line
+        if self._last_ground_speed_ns is not None:
+            self._last_ground_speed_ns += delta
+        lm = self.risk.levels
+        if lm.since_ns is not None:
+            lm.since_ns += delta
+
+    def _stamp_check(self, st, stamp_ns, now) -> str:
+        """'' or why the stamp is refused before the filter: outside the window around the
+        clock, or not after the previous one (a stuck driver or a re-sent sample)."""
+        s = _stamp_int(stamp_ns)
+        if s is None:
+            return ''                         # the filter rejects it as invalid
+        off = s - now
+        st.offset_ns = off
+        st.offset_min_ns = off if st.offset_min_ns is None else min(st.offset_min_ns, off)
+        st.offset_max_ns = off if st.offset_max_ns is None else max(st.offset_max_ns, off)
+        if off > self._window_ns:
+            return 'stamp_ahead'
+        if -off > self._window_ns:
+            return 'stamp_behind'
+        if st.last_stamp_ns is not None and s <= st.last_stamp_ns:
+            return 'stamp_not_advancing'
+        return ''
 
     # ---------------------------------------------------------------- state
-    def _stamp_of(self, stamp_ns) -> int:
-        """The stamp of an input, or the monitor's clock when the stamp itself is unusable (not an
-        integer, negative): such an input is rejected by the filter and must not move the clock."""
-        try:
-            s = int(stamp_ns)
-        except (TypeError, ValueError, OverflowError):
-            s = -1
-        if s < 0:
-            return self.clock_ns if self.clock_ns is not None else 0
-        if self.clock_ns is None or s > self.clock_ns:
-            self.clock_ns = s
-        return s
+    def _reject(self, name, st, now, reason, stamp_ns) -> MonitorOutput:
+        self._count(name, st, False, reason, None, now)
+        stamp = _stamp_int(stamp_ns)
+        return self._assess(now if stamp is None else stamp, now, name, False, reason, [])
 
-    def _count(self, name, res, stamp):
-        st = self.inputs[name]
+    def _gates(self, res) -> None:
+        for g in res.gated:
+            if g in self._gate_seen:
+                self._gate_seen[g] += 1
+                self._gate_streak[g] += 1
+        for g in res.nis_parts:
+            if g in self._gate_streak and g not in res.gated:
+                self._gate_streak[g] = 0
+
+    def _count(self, name, st, alive, reason, stamp, now):
+        """Count one sample; `alive`: the sensor delivered a valid reading (fused, gated, or
+        re-initialising the filter)."""
         st.received += 1
-        # A time-reset sample re-initialises the filter: it was used, not lost.
-        if res.accepted or res.reason == 'time_reset':
+        if reason in ('ok', 'initialised', 'superseded', 'time_reset'):
             st.accepted += 1
-            st.last_valid_ns = stamp
-            if res.reason == 'time_reset':
-                st.reasons['reset_and_used'] = st.reasons.get('reset_and_used', 0) + 1
+            if reason in ('superseded', 'time_reset'):
+                key = 'reset_and_used' if reason == 'time_reset' else reason
+                st.reasons[key] = st.reasons.get(key, 0) + 1
         else:
             st.rejected += 1
-            st.reasons[res.reason] = st.reasons.get(res.reason, 0) + 1
-            if res.reason == 'gated' and name == 'imu':
-                st.last_valid_ns = stamp       # the sensor is alive; one sample disagreed
+            st.reasons[reason] = st.reasons.get(reason, 0) + 1
+        if not alive:
+            return
+        if st.last_valid_ns is None or now - st.last_valid_ns > self._timeout_ns[name]:
+            st.valid_since_ns = now          # a new run of valid data
+        st.last_valid_ns = now
+        if stamp is not None:
+            hz = self.expected_hz[name]
+            if name == 'imu' and st.last_stamp_ns is not None and hz > 0:
+                periods = (stamp - st.last_stamp_ns) * 1e-9 * hz
+                if periods > 1.5:
+                    st.missed += int(round(periods)) - 1
+            st.last_stamp_ns = stamp
+
+    def _absent(self, name, now) -> str:
+        """'' when input `name` is valid at `now`, else why not."""
+        st = self.inputs[name]
+        if st.last_valid_ns is None:
+            if st.reasons and st.received:
+                top = max(st.reasons, key=st.reasons.get)
+                return f'{name} has no valid data ({st.received} received, {top})'
+            return f'{name} never received'
+        age = now - st.last_valid_ns
+        if age > self._timeout_ns[name]:
+            return f'{name} silent {age * 1e-9:.2f} s'
+        valid_for = now - st.valid_since_ns
+        if valid_for < self._hold_ns:
+            return f'{name} recovering: valid for {valid_for * 1e-9:.2f} s of {self._hold_ns * 1e-9:g} s'
+        return ''
 
     def stale_inputs(self, now_ns: int) -> list:
-        """Inputs silent (no valid sample) for longer than their timeout, with the silence in s."""
-        out = []
-        for name, st in self.inputs.items():
-            limit = self.timeouts[name]
-            if st.last_valid_ns is None:
-                out.append((name, math.inf))
-            elif (st.last_valid_ns - now_ns) * 1e-9 > _FUTURE_TOLERANCE_S:
-                out.append((name, math.inf))     # its last data is stamped in the future: not trusted
-            elif (now_ns - st.last_valid_ns) * 1e-9 > limit:
-                out.append((name, (now_ns - st.last_valid_ns) * 1e-9))
-        return out
+        """(name, why) of the inputs not valid at `now_ns` (silent, never received, recovering)."""
+        return [(n, w) for n in INPUTS if (w := self._absent(n, now_ns))]
 
     def fault_reason(self, now_ns: int) -> str:
-        def why(name, age):
-            if not math.isinf(age):
-                return f'{name} silent {age:.2f} s'
-            if self.inputs[name].last_valid_ns is None:
-                return f'{name} never received'
-            return f'{name} stamped ahead of the clock'
-        missing = [why(n, a) for n, a in self.stale_inputs(now_ns) if self.required[n]]
+        missing = [w for n, w in self.stale_inputs(now_ns) if self.required[n]]
         if not self.filter.initialised:
             missing.append('estimator not initialised')
         return '; '.join(missing)
 
-    def _assess(self, stamp, source, accepted, reason, events) -> MonitorOutput:
-        fault = self.fault_reason(stamp)
+    def _assess(self, stamp, now, source, accepted, reason, events) -> MonitorOutput:
+        fault = self.fault_reason(now)
         est = self.filter.state()
         old = self.risk.levels.level if self.last is not None else None
         if fault:
-            risk = self.risk.assess(stamp, 0.0, 0.0, 0.0, 0.0, fault=True, fault_reason=fault)
+            risk = self.risk.assess(now, 0.0, 0.0, 0.0, 0.0, fault=True, fault_reason=fault)
         else:
             rate = est.roll_angle_rate if math.isfinite(est.roll_angle_rate) else est.roll_rate
-            risk = self.risk.assess(stamp, est.roll, rate, est.speed, est.yaw_rate)
+            risk = self.risk.assess(now, est.roll, rate, est.speed, est.yaw_rate)
         if old is not None and risk.level != old:
-            self.level_changes.append((stamp, old, risk.level))
+            self.level_changes.append((now, old, risk.level))
             events.append(f'level {old.name} -> {risk.level.name}')
-        out = MonitorOutput(stamp, risk.level, risk, est, source, accepted, reason, events)
+        out = MonitorOutput(stamp, risk.level, risk, est, source, accepted, reason, events, now)
         self.last = out
         return out
 
     # ---------------------------------------------------------------- diagnostics
     def counts(self) -> dict:
+        """Per input: received = processed + rejected; lost (transport) and missed (stamp gaps)
+        never arrived."""
         return {n: {'received': s.received, 'processed': s.accepted, 'rejected': s.rejected,
-                    'reasons': dict(s.reasons)} for n, s in self.inputs.items()}
+                    'lost': s.lost, 'missed': s.missed, 'reasons': dict(s.reasons)}
+                for n, s in self.inputs.items()}
 
     def diagnostics(self, now_ns: int, node: str = 'rollover_monitor') -> list:
+        """The statuses of the monitor at `now_ns` (monitor clock). Each report restarts the
+        'since the last report' figures (new rejections, losses, stamp offset extremes)."""
         hw = self.settings.hardware_id
+        pol = self.settings.inputs
         out = []
         labels = {'imu': 'imu', 'speed': 'can speed', 'slope': 'can slope'}
         for name, st in self.inputs.items():
+            self._rate(st, now_ns)
             values = {'received': st.received, 'processed': st.accepted, 'rejected': st.rejected,
-                      'required': self.required[name], 'timeout_s': self.timeouts[name]}
+                      'lost': st.lost, 'missed_by_stamp_gaps': st.missed,
+                      'required': self.required[name], 'timeout_s': self.timeouts[name],
+                      'expected_rate_hz': f'{self.expected_hz[name]:g}',
+                      'rate_hz': 'unknown' if st.rate_hz is None else f'{st.rate_hz:.1f}'}
             values.update({f'rejected_{k}': v for k, v in st.reasons.items() if v})
+            if st.offset_ns is not None:
+                values['stamp_offset_s'] = f'{st.offset_ns * 1e-9:.4f}'
+            if st.offset_min_ns is not None:
+                values.update({'stamp_offset_min_s': f'{st.offset_min_ns * 1e-9:.4f}',
+                               'stamp_offset_max_s': f'{st.offset_max_ns * 1e-9:.4f}'})
+            worst_off = max((abs(v) for v in (st.offset_min_ns, st.offset_max_ns) if v is not None), default=0)
             new_rejects = st.rejected - st.reported_rejected
-            st.reported_rejected = st.rejected
-            if st.last_valid_ns is None:
-                level = DIAG_STALE if self.required[name] else DIAG_WARN
-                msg = 'no valid data received'
-                values['age_s'] = 'inf'
+            loss = st.lost + st.missed
+            new_loss = loss - st.reported_loss
+            new_received = st.received - st.reported_received
+            st.reported_rejected, st.reported_loss, st.reported_received = st.rejected, loss, st.received
+            st.offset_min_ns = st.offset_max_ns = None
+            values['age_s'] = 'inf' if st.last_valid_ns is None else f'{(now_ns - st.last_valid_ns) * 1e-9:.3f}'
+            absent = self._absent(name, now_ns)
+            rate_low = (st.rate_hz is not None and self.expected_hz[name] > 0
+                        and st.rate_hz < pol.min_rate_fraction * self.expected_hz[name])
+            if absent:
+                # A silent input is an ERROR (WARN when optional); STALE is the aggregator's word.
+                level = DIAG_ERROR if self.required[name] else DIAG_WARN
+                msg = absent
+            elif worst_off > pol.stamp_offset_warn_s * 1e9:
+                level, msg = DIAG_WARN, (f'stamps up to {worst_off * 1e-9:.3f} s off the clock '
+                                         f'(bound {pol.stamp_offset_warn_s:g} s)')
+            elif new_loss and new_loss > pol.max_loss_fraction * (new_loss + new_received):
+                level, msg = DIAG_WARN, f'{new_loss} messages lost since the last report'
+            elif rate_low:
+                level, msg = DIAG_WARN, (f'rate {st.rate_hz:.1f} Hz below {pol.min_rate_fraction:g} x '
+                                         f'the expected {self.expected_hz[name]:g} Hz')
+            elif new_rejects:
+                level, msg = DIAG_WARN, f'{new_rejects} samples rejected since the last report'
             else:
-                age = (now_ns - st.last_valid_ns) * 1e-9
-                values['age_s'] = f'{age:.3f}'
-                if age > self.timeouts[name]:
-                    level = DIAG_STALE if self.required[name] else DIAG_WARN
-                    msg = f'stale: no valid data for {age:.2f} s (timeout {self.timeouts[name]:g} s)'
-                elif new_rejects:
-                    level, msg = DIAG_WARN, f'{new_rejects} samples rejected since the last report'
-                else:
-                    level, msg = DIAG_OK, 'ok'
+                level, msg = DIAG_OK, 'ok'
             out.append(Diagnostic(f'{node}: {labels[name]}', level, msg, hw, diagnostic_strings(values)))
+        out.append(self._consistency_diagnostic(node))
         est = self.filter.state()
         fc = self.filter.counters
         ev = {'initialised': est.initialised, 'time_resets': fc.get('time_reset', 0),
@@ -238,24 +409,52 @@ class Monitor:
         if not est.initialised:
             e_level, e_msg = DIAG_ERROR, 'not initialised: waiting for valid IMU data'
         elif self.time_resets:
-            e_level, e_msg = DIAG_WARN, f'{self.time_resets} resets on stamps going backwards or gaps'
+            e_level, e_msg = DIAG_WARN, f'{self.time_resets} resets on a new time line or gaps'
         else:
             e_level, e_msg = DIAG_OK, 'ok'
         out.append(Diagnostic(f'{node}: estimator', e_level, e_msg, hw, diagnostic_strings(ev)))
         out.append(self.risk_diagnostic(now_ns, node))
         return out
 
+    def _rate(self, st, now_ns) -> None:
+        """Arrival rate over windows of at least 1 s (like diagnostic_updater's FrequencyStatus)."""
+        if st.window_start_ns is None or now_ns < st.window_start_ns:
+            st.window_start_ns, st.window_received = now_ns, st.received
+            return
+        span = now_ns - st.window_start_ns
+        if span >= _RATE_WINDOW_NS:
+            st.rate_hz = (st.received - st.window_received) / (span * 1e-9)
+            st.window_start_ns, st.window_received = now_ns, st.received
+
+    def _consistency_diagnostic(self, node) -> Diagnostic:
+        """Measurements the filter's gate rejected: the sensors disagree (wheel slip in a turn, a
+        bump, vibration). Not a fault: the sensors are alive."""
+        seen = self._gate_seen
+        new = {g: seen[g] - self._gate_reported.get(g, 0) for g in _GATES}
+        self._gate_reported = dict(seen)
+        values = {f'gated_{g}': seen[g] for g in _GATES}
+        values.update({f'gated_streak_{g}': self._gate_streak[g] for g in _GATES})
+        recov = self.filter.counters
+        values.update({f'gate_recovered_{g}': recov.get(f'{g}_gate_recovered', 0) for g in _GATES})
+        fresh = {g: n for g, n in new.items() if n}
+        if fresh:
+            level = DIAG_WARN
+            msg = ('sensors disagree: gated ' + ', '.join(f'{g} {n}' for g, n in fresh.items())
+                   + ' since the last report (slip, bump or vibration)')
+        else:
+            level, msg = DIAG_OK, 'ok'
+        return Diagnostic(f'{node}: consistency', level, msg, self.settings.hardware_id,
+                          diagnostic_strings(values))
+
     def risk_diagnostic(self, now_ns: int, node: str = 'rollover_monitor') -> Diagnostic:
         hw = self.settings.hardware_id
         r = self.last.risk if self.last else None
         if r is None:
-            return Diagnostic(f'{node}: rollover risk', DIAG_STALE, 'SENSOR_FAULT: no input yet', hw,
+            return Diagnostic(f'{node}: rollover risk', DIAG_ERROR, 'SENSOR_FAULT: no input yet', hw,
                               {'level': 'SENSOR_FAULT'})
         level = {Level.OK: DIAG_OK, Level.CAUTION: DIAG_WARN, Level.WARNING: DIAG_WARN,
                  Level.DANGER: DIAG_ERROR, Level.SENSOR_FAULT: DIAG_ERROR}[r.level]
         fault = self.fault_reason(now_ns)
-        if r.level == Level.SENSOR_FAULT and any(self.required[n] for n, _ in self.stale_inputs(now_ns)):
-            level = DIAG_STALE
         msg = r.level.name + (': ' + '; '.join(r.reasons) if r.reasons else '')
         values = {'level': r.level.name, 'side': r.side, 'tilt_deg': f'{r.tilt_deg:.3f}',
                   'static_margin_deg': f'{r.static_margin_deg:.3f}', 'energy_margin_J': f'{r.energy_margin_j:.1f}',

@@ -47,6 +47,13 @@ class InputPolicy:
     slope_timeout_s: float = 0.5
     require_speed: bool = True
     require_slope: bool = False
+    recovery_hold_s: float = 0.5
+    stamp_window_s: float = 1.0
+    stamp_offset_warn_s: float = 0.1
+    imu_rate_hz: float = 100.0
+    can_rate_hz: float = 10.0
+    min_rate_fraction: float = 0.5
+    max_loss_fraction: float = 0.05
 
 
 _T, _A, _I = Thresholds(), SpeedAdvice(), InputPolicy()
@@ -65,6 +72,21 @@ PARAMS: list[Param] = [
     Param('inputs.slope_timeout_s', _I.slope_timeout_s, 'CAN slope silent longer than this: stale (s)', 0.05, 10.0),
     Param('inputs.require_speed', _I.require_speed, 'a stale speed is a SENSOR FAULT (else a warning diagnostic)'),
     Param('inputs.require_slope', _I.require_slope, 'a stale CAN slope is a SENSOR FAULT (else a warning diagnostic)'),
+    Param('inputs.recovery_hold_s', _I.recovery_hold_s,
+          'a faulted input counts as valid again only after this long of valid, advancing data (s)', 0.0, 10.0),
+    Param('inputs.stamp_window_s', _I.stamp_window_s,
+          'a header stamp further than this from the node clock (ahead or behind) is rejected (s)', 0.01, 60.0),
+    Param('inputs.stamp_offset_warn_s', _I.stamp_offset_warn_s,
+          'stamp - arrival offset beyond this turns the input diagnostic WARN (s)', 0.0, 60.0),
+    Param('inputs.imu_rate_hz', _I.imu_rate_hz, 'expected IMU rate: rate check and stamp-gap loss count (Hz)',
+          1.0, 2000.0),
+    Param('inputs.can_rate_hz', _I.can_rate_hz, 'expected rate of each CAN input (Hz)', 0.1, 1000.0),
+    Param('inputs.min_rate_fraction', _I.min_rate_fraction,
+          'an input arriving below this share of its expected rate is WARN', 0.0, 1.0),
+    Param('inputs.max_loss_fraction', _I.max_loss_fraction,
+          'share of lost messages (DDS message_lost + stamp gaps) above which the input is WARN', 0.0, 1.0),
+    Param('base_frame', 'base_link', 'frame_id of the outputs (the machine body frame, REP-105 base_link)'),
+    Param('imu_frame', '', 'expected frame_id of the IMU messages (empty: not checked); others are rejected'),
     Param('thresholds.caution_margin_deg', _T.caution_margin_deg, 'static margin at or below which CAUTION (deg)', 0.0, 90.0),
     Param('thresholds.warning_margin_deg', _T.warning_margin_deg, 'static margin at or below which WARNING (deg)', 0.0, 90.0),
     Param('thresholds.danger_margin_deg', _T.danger_margin_deg, 'static margin at or below which DANGER (deg)', 0.0, 90.0),
@@ -181,6 +203,8 @@ class MonitorSettings:
     advice: SpeedAdvice
     inputs: InputPolicy
     hardware_id: str = 'tractor'
+    base_frame: str = 'base_link'
+    imu_frame: str = ''
 
 
 def _pick(cls, values, prefix):
@@ -204,4 +228,6 @@ def build_settings(values: dict) -> MonitorSettings:
         raise SettingsError(f'filter.{name}' if name else 'thresholds', str(exc)) from None
     return MonitorSettings(filter=filt, thresholds=th, advice=_pick(SpeedAdvice, values, 'advice.'),
                            inputs=_pick(InputPolicy, values, 'inputs.'),
-                           hardware_id=str(values.get('hardware_id', 'tractor')))
+                           hardware_id=str(values.get('hardware_id', 'tractor')),
+                           base_frame=str(values.get('base_frame', 'base_link')),
+                           imu_frame=str(values.get('imu_frame', '')))

@@ -2,7 +2,7 @@
 import math
 
 from rollover_monitor.estimation.samples import ImuSample, ScalarMeasurement
-from rollover_monitor.monitor import DIAG_OK, DIAG_STALE, Monitor
+from rollover_monitor.monitor import DIAG_ERROR, DIAG_OK, DIAG_WARN, Monitor
 from rollover_monitor.paths import default_tractor_file
 from rollover_monitor.risk.levels import Level
 from rollover_monitor.settings import build_settings, defaults
@@ -36,7 +36,8 @@ def test_no_data_is_a_sensor_fault_never_ok():
     m = make()
     assert m.tick(0).level == Level.SENSOR_FAULT
     diags = {d.name: d for d in m.diagnostics(0)}
-    assert diags['rollover_monitor: imu'].level == DIAG_STALE
+    assert diags['rollover_monitor: imu'].level == DIAG_ERROR       # silent and required: ERROR, not STALE
+    assert diags['rollover_monitor: can slope'].level == DIAG_WARN  # silent and optional
 
 
 def test_silent_imu_gives_sensor_fault_within_timeout():
@@ -48,8 +49,8 @@ def test_silent_imu_gives_sensor_fault_within_timeout():
     assert out.level == Level.SENSOR_FAULT and out.risk.stop_request
     assert 'imu silent' in out.risk.reasons[0]
     d = {d.name: d for d in m.diagnostics(last + 101 * MS)}
-    assert d['rollover_monitor: imu'].level == DIAG_STALE
-    assert d['rollover_monitor: rollover risk'].level == DIAG_STALE
+    assert d['rollover_monitor: imu'].level == DIAG_ERROR
+    assert d['rollover_monitor: rollover risk'].level == DIAG_ERROR
 
 
 def test_speed_required_or_not():
@@ -82,14 +83,15 @@ def test_every_input_is_counted_processed_or_rejected():
     assert c['slope']['rejected'] == 1
 
 
-def test_backwards_stamp_resets_and_is_reported():
+def test_backwards_stamp_is_refused_counted_and_changes_nothing():
     m = make()
     _, last = run_level_ok(m)
-    out = m.update_imu(imu(last - 500 * MS))
-    assert any('filter reset' in e for e in out.events)
-    d = {d.name: d for d in m.diagnostics(last)}
-    assert d['rollover_monitor: estimator'].values['time_resets'] == '1'
-    assert d['rollover_monitor: estimator'].level != DIAG_OK
+    before = m.filter.state()
+    out = m.update_imu(imu(last - 500 * MS, roll=0.5), arrival_ns=last + 5 * MS)
+    assert not out.accepted and out.reason == 'stamp_not_advancing' and out.level == Level.OK
+    assert m.filter.state().roll == before.roll and m.filter.counters['time_reset'] == 0
+    c = m.counts()['imu']
+    assert c['reasons']['stamp_not_advancing'] == 1 and c['received'] == c['processed'] + c['rejected']
 
 
 def test_same_inputs_same_outputs():
@@ -123,20 +125,22 @@ def test_ground_speed_preferred_over_wheel_speed():
     assert m.update_measurement(ScalarMeasurement(later, 'wheel_speed', 0.0)).reason == 'ok'
 
 
-def test_a_stamp_from_the_future_does_not_leave_the_clock_ahead():
-    """One IMU stamp an hour ahead: the filter resets on the next normal sample and the monitor's
-    clock follows, so the level does not flicker to SENSOR_FAULT afterwards."""
+def test_a_stamp_from_the_future_is_rejected_and_counted():
+    """One IMU stamp an hour ahead of the clock: rejected ('stamp_ahead'), counted, the clock
+    (arrival time) does not move, and the level does not flicker afterwards."""
     m = make()
     _, last = run_level_ok(m)
-    m.update_imu(imu(last + 3600 * 1_000_000_000))
+    out = m.update_imu(imu(last + 3600 * 1_000_000_000), arrival_ns=last + 1 * MS)
+    assert out.reason == 'stamp_ahead' and m.clock_ns == last + 1 * MS
     levels = []
     for i in range(1, 200):
         s = last + i * 5 * MS
-        levels.append(m.update_imu(imu(s)).level)
+        levels.append(m.update_imu(imu(s), arrival_ns=s).level)
         if i % 10 == 0:
-            m.update_measurement(ScalarMeasurement(s, 'speed', 0.0))
+            m.update_measurement(ScalarMeasurement(s, 'speed', 0.0), arrival_ns=s)
         levels.append(m.tick(s + 1 * MS).level)
-    assert levels[-50:] == [Level.OK] * 50
+    assert set(levels) == {Level.OK}
+    assert m.counts()['imu']['reasons']['stamp_ahead'] == 1
 
 
 def test_negative_stamp_is_rejected_and_does_not_move_the_clock():
@@ -151,10 +155,12 @@ def test_required_slope_silence_is_a_sensor_fault():
     m = make(**{'inputs.require_slope': True})
     out, last = run_level_ok(m)
     assert out.level == Level.SENSOR_FAULT and 'slope never received' in out.risk.reasons[0]
-    for i in range(1, 20):
+    for i in range(1, 121):                    # valid for the recovery hold (0.5 s) and more
         s = last + i * 5 * MS
         m.update_measurement(ScalarMeasurement(s, 'roll', 0.0))
         m.update_measurement(ScalarMeasurement(s, 'pitch', 0.0))
+        if i % 10 == 0:
+            m.update_measurement(ScalarMeasurement(s, 'speed', 0.0))
         out = m.update_imu(imu(s))
     assert out.level == Level.OK
     out = m.tick(s + 501 * MS)                 # slope silent past its 0.5 s timeout (IMU too)

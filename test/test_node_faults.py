@@ -12,7 +12,7 @@ import pytest
 
 from rollover_monitor import topics
 from rollover_monitor.can.encode import encode_ssi2, encode_wbsd
-from rollover_monitor.monitor import DIAG_ERROR, DIAG_OK, DIAG_STALE, DIAG_WARN
+from rollover_monitor.monitor import DIAG_ERROR, DIAG_OK, DIAG_WARN
 from rollover_monitor.risk.levels import Level
 from rollover_monitor.ros.testing import Harness, diag_level, diag_values, imu_message, unique
 
@@ -70,10 +70,10 @@ def still_publishing(h, seconds=0.2, sim=True, **kw):
 
 
 # ------------------------------------------------------------------------------------------------
-def test_imu_silence_is_sensor_fault_and_stale_within_timeout(make):
+def test_imu_silence_is_sensor_fault_and_error_within_timeout(make):
     h = make({**TOPIC_CAN, 'inputs.require_speed': False})
     timeout = h.node.monitor.timeouts['imu']
-    run(h, 0.5)
+    run(h, 0.8)
     h.spin_for(0.05)
     assert h.levels()[-1] == Level.OK
     last_imu = h.sim_ns
@@ -83,17 +83,19 @@ def test_imu_silence_is_sensor_fault_and_stale_within_timeout(make):
     assert t_fault is not None, h.level_sequence()
     delay = (t_fault - last_imu) * 1e-9
     assert timeout < delay <= timeout + h.node.tick_period_s + 2 * DT, delay
-    st = h.find_diagnostic(': imu', lambda s: diag_level(s) == DIAG_STALE)
+    st = h.find_diagnostic(': imu', lambda s: diag_level(s) == DIAG_ERROR)   # silent + required: ERROR
     assert st is not None and st.name == 'rollover_monitor: imu'
-    assert 'stale' in st.message
+    assert 'silent' in st.message
     risk = h.find_diagnostic(': rollover risk')
     assert risk is not None and diag_values(risk)['level'] == 'SENSOR_FAULT'
     assert h.node.monitor.last.risk.stop_request            # advice.stop_on_fault
-    # back to OK when the IMU returns
+    # back to OK when the IMU has been valid again for inputs.recovery_hold_s (0.5 s), not before
     n = len(h.received[topics.LEVEL])
-    run(h, 0.1)
+    run(h, 0.3)
+    assert set(h.levels()[n:]) == {Level.SENSOR_FAULT}
+    run(h, 0.4)
     h.spin_for(0.05)
-    assert h.levels()[n:] and h.levels()[-1] == Level.OK
+    assert h.levels()[-1] == Level.OK
 
 
 BAD_IMU = {
@@ -125,9 +127,9 @@ def test_bad_imu_values_are_rejected_counted_and_never_ok(make, kind):
     values = diag_values(st)
     assert int(values['rejected']) >= 50 and int(values['processed']) == 0, values
     assert int(values.get('rejected_invalid', 0)) >= 50, values
-    assert diag_level(st) == DIAG_STALE                      # required, never a valid sample
+    assert diag_level(st) == DIAG_ERROR                      # required, never a valid sample
     # good data -> OK; bad data alone does not keep the IMU alive -> SENSOR_FAULT again
-    run(h, 0.3)
+    run(h, 0.7)
     h.spin_for(0.05)
     assert h.levels()[-1] == Level.OK
     n = len(h.received[topics.LEVEL])
@@ -138,7 +140,7 @@ def test_bad_imu_values_are_rejected_counted_and_never_ok(make, kind):
 
 def test_speed_silence_with_require_speed_is_sensor_fault(make):
     h = make({**TOPIC_CAN, 'inputs.require_speed': True, 'diagnostics.period_s': 0.1})
-    last_speed = run(h, 0.6, speed=2.0)
+    last_speed = run(h, 0.8, speed=2.0)
     h.spin_for(0.05)
     assert h.levels()[-1] == Level.OK, h.level_sequence()
     n = len(h.received[topics.LEVEL])
@@ -148,38 +150,36 @@ def test_speed_silence_with_require_speed_is_sensor_fault(make):
     delay = (t_fault - last_speed) * 1e-9
     timeout = h.node.monitor.timeouts['speed']
     assert timeout < delay <= timeout + h.node.tick_period_s + 2 * DT, delay
-    st = h.find_diagnostic(': can speed', lambda s: diag_level(s) == DIAG_STALE)
+    st = h.find_diagnostic(': can speed', lambda s: diag_level(s) == DIAG_ERROR)
     assert st is not None and st.name == 'rollover_monitor: can speed'
     risk = h.find_diagnostic(': rollover risk', lambda s: diag_values(s)['level'] == 'SENSOR_FAULT')
     assert 'speed silent' in diag_values(risk)['fault']
-    n = len(h.received[topics.LEVEL])
-    run(h, 0.2, speed=2.0)
+    run(h, 0.7, speed=2.0)
     h.spin_for(0.05)
     assert h.levels()[-1] == Level.OK
 
 
 def test_speed_silence_without_require_speed_is_only_a_warning(make):
     h = make({**TOPIC_CAN, 'inputs.require_speed': False, 'diagnostics.period_s': 0.1})
-    run(h, 0.3, speed=2.0)
+    run(h, 0.6, speed=2.0)
     run(h, 0.8)
     h.spin_for(0.05)
-    assert Level.SENSOR_FAULT not in h.levels()[5:], h.level_sequence()
+    assert h.level_sequence() == [Level.SENSOR_FAULT, Level.OK]        # start-up only
     st = h.find_diagnostic(': can speed')
-    assert diag_level(st) == DIAG_WARN and 'stale' in st.message
+    assert diag_level(st) == DIAG_WARN and 'silent' in st.message
 
 
-def test_timestamp_going_backwards_resets_estimator(make):
+def test_timestamp_going_backwards_is_refused_and_counted(make):
     h = make({**TOPIC_CAN, 'inputs.require_speed': False, 'diagnostics.period_s': 0.1})
+    run(h, 0.8)
+    h.publish_imu(ROLL, stamp_ns=h.sim_ns - 500_000_000)       # 0.5 s in the past
     run(h, 0.3)
-    h.publish_imu(ROLL, stamp_ns=h.sim_ns - 2_000_000_000)       # 2 s in the past
-    run(h, 0.5)
     h.spin_for(0.05)
-    st = h.find_diagnostic(': estimator', lambda s: int(diag_values(s)['time_resets']) >= 1)
+    st = h.find_diagnostic(': imu', lambda s: int(diag_values(s).get('rejected_stamp_not_advancing', 0)) >= 1)
     assert st is not None
-    values = diag_values(st)
-    assert int(values['time_resets_backwards']) >= 1, values
-    assert diag_level(st) == DIAG_WARN and 'resets' in st.message
-    assert h.levels()[-1] == Level.OK                           # recovered
+    est = diag_values(h.find_diagnostic(': estimator'))
+    assert est['time_resets'] == '0', est
+    assert set(h.levels()[-60:]) == {Level.OK}                  # never left OK
     assert still_publishing(h)
 
 
@@ -250,12 +250,12 @@ def test_can_log_file_is_replayed_then_reported_finished(make, tmp_path):
     wbsd_id, wbsd = encode_wbsd(1.0)
     t0 = 1_600_000_000_000_000_000              # a recording from another day: restamped on receipt
     frames = []
-    for k in range(10):                          # 0.5 s of frames at 20 Hz
+    for k in range(30):                          # 1.5 s of frames at 20 Hz
         frames += [(t0 + k * 50_000_000, ssi2_id, ssi2, True), (t0 + k * 50_000_000 + 1000, wbsd_id, wbsd, True)]
     log = tmp_path / 'bus.log'
     write_log(log, frames)
     h = make({'can.log_file': str(log), 'diagnostics.period_s': 0.1}, sim_time=False)
-    end = time.monotonic() + 0.4
+    end = time.monotonic() + 1.2
     while time.monotonic() < end:
         h.publish_imu(ROLL, speed=1.0)
         h.spin_for(DT)
@@ -264,7 +264,7 @@ def test_can_log_file_is_replayed_then_reported_finished(make, tmp_path):
     assert h.spin_until(lambda: h.find_diagnostic(': can bus', lambda s: 'finished' in s.message) is not None, 3.0)
     st = h.find_diagnostic(': can bus', lambda s: 'finished' in s.message)
     assert diag_level(st) == DIAG_WARN and diag_values(st)['source'] == str(log)
-    assert int(diag_values(st)['values']) == 30                   # 10 x (roll, pitch, speed)
+    assert int(diag_values(st)['values']) == 90                   # 30 x (roll, pitch, speed)
     assert still_publishing(h, sim=False)
 
 
@@ -272,7 +272,7 @@ def test_out_of_range_and_nan_can_values_are_rejected_and_counted(make):
     """A slope beyond the physical range (|roll| > 90 deg), a NaN slope and an absurd speed on the
     /can/* topics are rejected, counted in their diagnostics, and never change the level."""
     h = make({**TOPIC_CAN, 'diagnostics.period_s': 0.1})
-    run(h, 0.5, speed=0.0)
+    run(h, 0.8, speed=0.0)
     assert h.levels()[-1] == Level.OK
     for bad in (math.radians(120.0), math.nan, -math.inf):
         h.publish_slope(bad, 0.0)

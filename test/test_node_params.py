@@ -15,7 +15,7 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 
 from rollover_monitor import topics
-from rollover_monitor.monitor import DIAG_STALE
+from rollover_monitor.monitor import DIAG_ERROR
 from rollover_monitor.risk.levels import Level
 from rollover_monitor.ros.testing import Harness, diag_level, test_domain_id, unique
 from rollover_monitor.settings import PARAMS, load_params_file
@@ -106,7 +106,7 @@ def test_valid_runtime_parameters_accepted_and_applied(harness):
     assert h.node.monitor.risk.advice.max_speed == 2.0
     assert h.node.monitor.settings.advice.max_speed == 2.0
     assert h.node.blackbox.enabled is False
-    assert h.node.schedule.diag_period_ns == 200_000_000
+    assert h.node.pipeline.schedule.diag_period_ns == 200_000_000
     for _ in range(20):
         h.publish_imu(0.0)
         h.spin_for(0.005)
@@ -153,7 +153,7 @@ def test_node_starts_from_params_file_as_subprocess_and_stops_on_sigint(context,
         assert proc.poll() is None, proc.communicate()
         assert got['level'] and got['level'][-1] == Level.SENSOR_FAULT, got['level']
         names = {st.name: diag_level(st) for st in got['diag'][-1].status}
-        assert names['rollover_monitor: imu'] == DIAG_STALE
+        assert names['rollover_monitor: imu'] == DIAG_ERROR
         assert 'rollover_monitor: can bus' in names
         ex.remove_node(probe)
         ex.shutdown()

@@ -93,7 +93,8 @@ def test_output_bag_has_inputs_and_every_output_topic(tip_replay, tip_bags, stor
     assert 10 <= n_diag <= 11 + len(result.summary['levels']['changes'])
     # the level topic carries the levels of the summary
     levels = [bagmsg.deserialize(raw, mt).data for tp, mt, _t, raw in msgs if tp == topics.LEVEL]
-    assert levels[0] == 4 and levels[-1] == 3 and max(levels[1:]) == 3      # SENSOR_FAULT until speed arrives
+    running = levels[next(i for i, lv in enumerate(levels) if lv != 4):]
+    assert levels[0] == 4 and levels[-1] == 3 and max(running) == 3   # SENSOR_FAULT only until inputs are valid
 
 
 def test_report_pngs_are_real_images(tip_replay):

@@ -101,7 +101,9 @@ def test_out_of_order_and_resets_reported(bad_replay):
     ex = ooo['examples'][0]
     assert ex['topic'] == '/imu/data' and ex['step_s'] == pytest.approx(-1.0, abs=0.02)
     fr = sm['filter_resets']
-    assert fr['time_backwards'] >= 1 and fr['time_gap'] >= 1 and fr['total'] >= 2
+    # the backwards stamp is refused before the filter: no reset
+    assert fr['time_backwards'] == 0
+    assert sm['counts']['/imu/data']['rejected_reasons'].get('stamp_not_advancing') == 1
     assert 'out-of-order stamps: 1' in bad_replay[0].text
 
 

@@ -2,14 +2,16 @@
 
 ``BlackBox(pre_s, post_s, directory)`` is fed every message the machine sees or publishes as
 CDR bytes (``add``). It keeps a ring buffer bounded by ``pre_s`` of stamp time and by
-``max_messages``. ``trigger(stamp, reason)`` (on WARNING or worse: see :func:`should_trigger`)
+``max_messages``. ``trigger(stamp, reason)`` (on WARNING or worse: see ``pipeline.should_trigger``)
 opens an event: the buffered ``pre_s`` before the trigger plus everything up to
 ``trigger + post_s``. A trigger inside an open event extends it (to the later trigger +
 ``post_s``) and adds its reason. When a stamp passes the end of the event, ``add`` / ``poll``
 writes the bag ``directory/blackbox_<UTC stamp>_<reason>`` (rosbag2, mcap by default);
 ``flush()`` on shutdown writes an open event with what it has.
 
-Time is the messages' stamps only, so a replay writes the same black boxes as the machine did.
+Time is the key given with each message: the node's clock on receipt (arrival time, which no
+sender can push) live, the bag's receive time in a replay, so a replay writes the same black
+boxes as the machine did.
 An event that reaches ``max_messages`` is written and continued in a new bag (``_partN``).
 With ``background=True`` bags are written by a worker thread (the live node must not block its
 executor for the ~0.1-1 s a bag takes); ``flush()`` waits for it.
@@ -24,19 +26,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from rollover_monitor.recordings.bag import BagWriter, TopicInfo
-from rollover_monitor.risk.levels import Level
+from rollover_monitor.pipeline import should_trigger  # noqa: F401 - the trigger rule, re-exported
 
 _SAFE = re.compile(r'[^A-Za-z0-9_-]+')
-
-
-def should_trigger(old, new) -> bool:
-    """True when a level change is a black-box event: into WARNING or DANGER, or a SENSOR_FAULT
-    out of a running state (not the start-up fault before the first valid data)."""
-    if new is None or new == old:
-        return False
-    if new == Level.SENSOR_FAULT:
-        return old is not None and old != Level.SENSOR_FAULT
-    return new >= Level.WARNING and (old is None or old == Level.SENSOR_FAULT or new > old)
 
 
 def stamp_label(stamp_ns: int) -> str:

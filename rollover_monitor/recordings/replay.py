@@ -38,11 +38,12 @@ from pathlib import Path
 
 from rollover_monitor import conversions, topics
 from rollover_monitor.monitor import Monitor
+from rollover_monitor.pipeline import Pipeline
 from rollover_monitor.recordings import bagmsg
 from rollover_monitor.recordings.bag import BagReader, BagWriter, remove_bag
-from rollover_monitor.recordings.blackbox import BlackBox, should_trigger
+from rollover_monitor.recordings.blackbox import BlackBox
 from rollover_monitor.recordings.errors import DamagedRecordingError, MissingTopicError, RecordingError, TopicTypeError
-from rollover_monitor.recordings.schedule import OutputSchedule, tick_period_s
+from rollover_monitor.recordings.schedule import tick_period_s
 from rollover_monitor.recordings.summary import build_summary, write_summary
 from rollover_monitor.settings import build_settings, defaults
 
@@ -130,10 +131,6 @@ class ReplayResult:
         return self.error is None
 
 
-def _finite_or_none(x):
-    return x if isinstance(x, (int, float)) and math.isfinite(x) else None
-
-
 class Replayer:
     """One replay run; use :func:`replay`."""
 
@@ -189,13 +186,10 @@ class Replayer:
             kind = INPUT_KINDS.get(m.topic)
             if kind is not None and can_log and kind != 'imu':
                 kind = None
-            key = m.log_ns
-            if kind is not None:
-                s = bagmsg.header_stamp_ns(m.raw)
-                if s is not None:
-                    key = s
+            # Merged and clocked on the receive time: what the live node's clock said when the
+            # message arrived (header stamps go to the filter).
             seq += 1
-            yield (key, 0, seq, kind, m)
+            yield (m.log_ns, 0, seq, kind, m)
 
     def _can_events(self, frames, decoder):
         seq = 0
@@ -205,7 +199,7 @@ class Replayer:
             values = decoder.decode(stamp, arb, data, ext)
             if not values:
                 continue
-            for topic, msgtype, st, flds in conversions.can_value_messages(values):
+            for topic, msgtype, st, flds in conversions.can_value_messages(values, self.settings.base_frame):
                 seq += 1
                 yield (st, 1, seq, 'can', (topic, msgtype, st, flds, stamp))
 
@@ -220,22 +214,18 @@ class Replayer:
         self._prepare_out(out_dir)
 
         self.monitor = Monitor(self.tractor, self.settings)
-        self.schedule = OutputSchedule(self.monitor, float(self.values.get('diagnostics.period_s', 1.0)))
+        self.pipeline = Pipeline(self.monitor, float(self.values.get('diagnostics.period_s', 1.0)))
         self.series = Series()
         self.counts: dict[str, TopicCounts] = {}        # bag topics
         self.can_counts: dict[str, TopicCounts] = {}    # topics decoded from the CAN log
-        self.outputs: dict[str, int] = {}
         self.out_of_order_examples = []
         self.time_jumps = []
-        self.level_events = []
         self.can_frames = 0
         self.first_key = None
         self.last_key = None
         self.clock = None
         self.next_tick = None
-        self.ticks = 0
         self.messages = 0
-        self._prev_level = None
         self.writer = BagWriter(out_dir / 'output_bag', self.storage)
         self.blackbox = None
         if self.use_blackbox:
@@ -347,37 +337,27 @@ class Replayer:
                 self.next_tick += self.tick_ns
 
     def _tick(self, stamp):
-        self.ticks += 1
-        out = self.monitor.tick(stamp)
-        self._after(out, self.schedule.after_tick(out))
+        self._after(self.pipeline.tick(stamp))
 
     # ------------------------------------------------------------ outputs
-    def _after(self, out, msgs):
+    def _after(self, step):
+        """Write what the pipeline says to publish (at the monitor clock: never before the
+        input that caused it), feed the series and the black box."""
+        out, msgs = step.out, step.messages
         if msgs:
             if msgs[0][0] == topics.LEVEL:
                 self.series.add(out)
             w = self.writer.write
             ser = bagmsg.serialize
             bb = self.blackbox
-            outputs = self.outputs
-            for topic, msgtype, stamp, fields in msgs:
+            t = out.clock_ns
+            for topic, msgtype, _stamp, fields in msgs:
                 raw = ser(msgtype, fields)
-                w(topic, msgtype, stamp, raw)
-                outputs[topic] = outputs.get(topic, 0) + 1
+                w(topic, msgtype, t, raw)
                 if bb is not None:
-                    bb.add(topic, msgtype, stamp, raw)
-        level = out.level
-        if self._prev_level is not None and level != self._prev_level:
-            r = out.risk
-            ttr = r.time_to_rollover_s
-            self.level_events.append({'stamp_ns': out.stamp_ns, 'from': self._prev_level.name, 'to': level.name,
-                                      'source': out.source, 'reasons': list(r.reasons),
-                                      'static_margin_deg': _finite_or_none(r.static_margin_deg),
-                                      'time_to_rollover_s': ttr})
-            if self.blackbox is not None and should_trigger(self._prev_level, level):
-                reason = level.name + (f' {r.reasons[0]}' if r.reasons else '')
-                self.blackbox.trigger(out.stamp_ns, reason)
-        self._prev_level = level
+                    bb.add(topic, msgtype, t, raw)
+        if step.trigger is not None and self.blackbox is not None:
+            self.blackbox.trigger(out.clock_ns, step.trigger)
 
     # ------------------------------------------------------------ inputs
     def _order(self, tc: TopicCounts, topic, stamp):
@@ -390,13 +370,14 @@ class Replayer:
         else:
             tc.last_stamp = stamp
 
-    def _feed(self, kind, msg, tc: TopicCounts):
-        mon = self.monitor
+    def _feed(self, kind, msg, tc: TopicCounts, arrival_ns: int):
+        pl = self.pipeline
         if kind == 'imu':
             sample = conversions.imu_sample(msg)
-            out = mon.update_imu(sample)
+            step = pl.imu(sample, arrival_ns, msg.header.frame_id)
+            out = step.out
             ok = out.accepted or out.reason == 'time_reset'
-            self._after(out, self.schedule.after_update(out))
+            self._after(step)
             if ok:
                 tc.processed += 1
             else:
@@ -411,8 +392,9 @@ class Replayer:
         meas = conversions.input_measurements(kind, msg)
         used, reasons = False, []
         for m in meas:
-            out = mon.update_measurement(m)
-            self._after(out, self.schedule.after_update(out))
+            step = pl.measurement(m, arrival_ns)
+            out = step.out
+            self._after(step)
             if out.accepted:
                 used = True
             else:
@@ -430,14 +412,15 @@ class Replayer:
         self.writer.write(m.topic, m.msgtype, m.log_ns, m.raw, m.info)
         if self.blackbox is not None:
             self.blackbox.add(m.topic, m.msgtype, m.log_ns, m.raw)
-        self._order(tc, m.topic, key)
+        stamp = bagmsg.header_stamp_ns(m.raw)
+        self._order(tc, m.topic, key if stamp is None else stamp)
         tc.messages += 1
         try:
             msg = reader.deserialize(m.raw, m.msgtype)
         except Exception:  # noqa: BLE001 - corrupt CDR
             tc.reject('undecodable')
             return
-        self._feed(kind, msg, tc)
+        self._feed(kind, msg, tc, key)
 
     def _can_input(self, topic, msgtype, stamp, fields, frame_stamp):
         tc = self.can_counts[topic]
@@ -447,7 +430,7 @@ class Replayer:
             self.blackbox.add(topic, msgtype, frame_stamp, raw)
         self._order(tc, topic, stamp)
         tc.messages += 1
-        self._feed(INPUT_KINDS[topic], bagmsg.build(msgtype, fields), tc)
+        self._feed(INPUT_KINDS[topic], bagmsg.build(msgtype, fields), tc, frame_stamp)
 
     def _pass_through(self, m):
         tc = self.counts[m.topic]

@@ -50,8 +50,8 @@ class OutputSchedule:
         return changed
 
     def _typed(self, out) -> list:
-        msgs = conversions.output_messages(out)
-        msgs.append(conversions.status_message(self.monitor.risk_diagnostic(out.stamp_ns, self.node), out.stamp_ns))
+        msgs = conversions.output_messages(out, self.monitor.settings.base_frame)
+        msgs.append(conversions.status_message(self.monitor.risk_diagnostic(out.clock_ns, self.node), out.stamp_ns))
         return msgs
 
     def _diagnostics(self, stamp_ns) -> tuple:
@@ -67,7 +67,7 @@ class OutputSchedule:
         elif changed:
             msgs = self._typed(out)
         if changed:
-            msgs.append(self._diagnostics(out.stamp_ns))
+            msgs.append(self._diagnostics(out.clock_ns))
         return msgs
 
     def after_tick(self, out) -> list:
@@ -77,12 +77,15 @@ class OutputSchedule:
         if changed or not self._imu_since_tick:
             msgs = self._typed(out)
         self._imu_since_tick = False
-        due = self.next_diag_ns is None or out.stamp_ns >= self.next_diag_ns
+        now = out.clock_ns
+        if self.next_diag_ns is not None and now < self.next_diag_ns - self.diag_period_ns:
+            self.next_diag_ns = None         # the clock went back (a new time line)
+        due = self.next_diag_ns is None or now >= self.next_diag_ns
         if changed or due:
-            msgs.append(self._diagnostics(out.stamp_ns))
+            msgs.append(self._diagnostics(now))
         if due:
             if self.next_diag_ns is None:
-                self.next_diag_ns = out.stamp_ns
-            while self.next_diag_ns <= out.stamp_ns:
+                self.next_diag_ns = now
+            while self.next_diag_ns <= now:
                 self.next_diag_ns += self.diag_period_ns
         return msgs

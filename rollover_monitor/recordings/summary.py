@@ -52,7 +52,11 @@ def _extreme(t, y, valid, fn, t0):
 
 
 def build_summary(rp, reader, bag_path, can_name, decoder, error, out_dir, bb_paths, pngs) -> dict:
+    """`rp`: the replayer (recording side: series, topic counts, times); the monitor side comes
+    from its pipeline's ``PipelineStats``."""
     s = rp.series
+    stats = rp.pipeline.stats
+    level_events = [ev.as_dict() for ev in stats.level_events]
     t0 = rp.first_key or 0
     t = np.asarray(s.t_ns, dtype=np.int64) if len(s) else np.zeros(0, dtype=np.int64)
     lv = np.asarray(s.level, dtype=int) if len(s) else np.zeros(0, dtype=int)
@@ -65,7 +69,7 @@ def build_summary(rp, reader, bag_path, can_name, decoder, error, out_dir, bb_pa
     first = {}
     if len(lv):
         first[Level(int(lv[0])).name] = rel_s(int(t[0]))
-    for ev in rp.level_events:
+    for ev in level_events:
         first.setdefault(ev['to'], rel_s(ev['stamp_ns']))
     time_in = {lvl.name: 0.0 for lvl in Level}
     if len(t) > 1:
@@ -74,7 +78,7 @@ def build_summary(rp, reader, bag_path, can_name, decoder, error, out_dir, bb_pa
             time_in[lvl.name] = float(dt[lv[:-1] == int(lvl)].sum())
     risk_levels = [int(x) for x in lv if int(x) != int(Level.SENSOR_FAULT)]
     max_risk = Level(max(risk_levels)).name if risk_levels else None
-    changes = [dict(ev, t_s=rel_s(ev['stamp_ns'])) for ev in rp.level_events]
+    changes = [dict(ev, t_s=rel_s(ev['stamp_ns'])) for ev in level_events]
 
     valid = lv != int(Level.SENSOR_FAULT)
     extremes = {
@@ -95,7 +99,7 @@ def build_summary(rp, reader, bag_path, can_name, decoder, error, out_dir, bb_pa
     all_inputs = [v for v in list(rp.counts.values()) + list(rp.can_counts.values()) if v.role == 'input']
     accounted = all(v.messages == v.processed + v.rejected for v in all_inputs)
     ooo = sum(v.out_of_order for v in all_inputs)
-    fc = rp.monitor.filter.counters
+    fc = stats.filter_counters
     resets = {'total': int(fc.get('time_reset', 0)) + int(fc.get('numerical_reset', 0)),
               'time_backwards': int(fc.get('time_reset_backwards', 0)), 'time_gap': int(fc.get('time_reset_gap', 0)),
               'numerical': int(fc.get('numerical_reset', 0))}
@@ -122,7 +126,7 @@ def build_summary(rp, reader, bag_path, can_name, decoder, error, out_dir, bb_pa
             'params': names.get('params'), 'tractor': rp.tractor.name, 'tractor_file': names.get('tractor'),
             'remap': dict(sorted(rp.remap.items())), 'tick_period_s': rp.tick_ns * 1e-9,
             'diagnostics_period_s': float(rp.values.get('diagnostics.period_s', 1.0)),
-            'rops_rating_J': rp.monitor.risk.rating,
+            'rops_rating_J': stats.rops_rating_j,
         },
         'levels': {
             'max': max_risk,
@@ -140,9 +144,9 @@ def build_summary(rp, reader, bag_path, can_name, decoder, error, out_dir, bb_pa
         'out_of_order': {'count': ooo, 'examples': rp.out_of_order_examples},
         'filter_resets': resets,
         'time_jumps': [{'from_s': rel_s(a), 'to_s': rel_s(b)} for a, b in rp.time_jumps],
-        'monitor_inputs': rp.monitor.counts(),
-        'ticks': rp.ticks,
-        'outputs': dict(sorted(rp.outputs.items())),
+        'monitor_inputs': stats.inputs,
+        'ticks': stats.ticks,
+        'outputs': dict(sorted(stats.outputs.items())),
         'output_bag': 'output_bag',
         'report': [_rel(p, out_dir) for p in pngs],
         'blackbox': [_rel(p, out_dir) for p in bb_paths],

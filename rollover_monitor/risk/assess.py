@@ -53,9 +53,6 @@ class RiskAssessor:
         self.levels = LevelMachine(thresholds or Thresholds())
         self.advice = advice or SpeedAdvice()
 
-    def reset(self) -> None:
-        self.levels.reset()
-
     def assess(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
                fault: bool = False, fault_reason: str = '') -> RiskFigures:
         if fault:

@@ -59,7 +59,15 @@ def raw_level(th: Thresholds, margin_deg: float, ttr_s: float, energy_margin: fl
 
 
 class LevelMachine:
-    """Holds the published level: rises at once, falls with hysteresis and after a minimum hold."""
+    """Holds the published level: rises at once, falls with hysteresis and after a minimum hold.
+
+    SENSOR_FAULT is entered at once and left by the same rules as any other level: the risk
+    level in force before the fault is kept (frozen: there were no figures to judge it), and
+    when the fault ends the published level returns to it, or higher if the figures call for
+    it; from there it falls only after its hold and with the hysteresis band. Nothing else
+    lowers the level: there is no reset. A clock that goes backwards (a new time line) restarts
+    the hold instead of freezing it.
+    """
 
     def __init__(self, thresholds: Thresholds):
         thresholds.validate()
@@ -67,20 +75,28 @@ class LevelMachine:
         self.level = Level.OK
         self.since_ns: int | None = None
         self.transitions = 0
-
-    def reset(self) -> None:
-        self.level, self.since_ns = Level.OK, None
+        self._risk: Level | None = None      # risk level before a fault (None: none judged yet)
 
     def update(self, stamp_ns: int, margin_deg: float, ttr_s: float, energy_margin: float,
                rops_ratio: float, fault: bool) -> Level:
+        if self.since_ns is not None and stamp_ns < self.since_ns:
+            self.since_ns = stamp_ns
         if fault:
-            target = Level.SENSOR_FAULT
-        else:
-            target = raw_level(self.th, margin_deg, ttr_s, energy_margin, rops_ratio)
+            if self.level != Level.SENSOR_FAULT and self.since_ns is not None:
+                self._risk = self.level
+            self._set(Level.SENSOR_FAULT, stamp_ns)
+            return self.level
+        target = raw_level(self.th, margin_deg, ttr_s, energy_margin, rops_ratio)
         if self.since_ns is None:
             self._set(target, stamp_ns)
             return self.level
-        if target >= self.level or self.level == Level.SENSOR_FAULT and not fault:
+        if self.level == Level.SENSOR_FAULT:
+            # Leave the fault to the level in force before it (held anew), or higher.
+            before = self._risk
+            self._risk = None
+            self._set(target if before is None else max(target, before), stamp_ns)
+            return self.level
+        if target >= self.level:
             if target != self.level:
                 self._set(target, stamp_ns)
             return self.level

@@ -1,14 +1,16 @@
 """The node's side of the black box (rollover_monitor.recordings.blackbox, written separately).
 
-Every message the node receives or publishes goes through ``add`` (serialised to CDR with
+Time is the node's clock (arrival time, ``MonitorOutput.clock_ns``), never a header stamp: a
+sender cannot push the windows (a message stamped a year ahead would otherwise open an event
+whose end never comes). Every message the node receives or publishes goes through ``add`` (serialised to CDR with
 ``rclpy.serialization.serialize_message``, the bytes a bag stores); a level rising to WARNING or
 worse calls ``trigger``; the tick timer calls ``poll`` so the post-event window is closed and
 written even when inputs stop. The recorder is expected as
 ``BlackBox(pre_s, post_s, directory)`` with ``.add(topic, msgtype, stamp_ns, cdr_bytes)``,
 ``.trigger(stamp_ns, reason)``, ``.poll(stamp_ns)`` and ``.flush()``; the node asks for
 ``background=True`` (bags are written by the recorder's worker thread, the executor never
-waits for a disk). The trigger rule is the replay's (``recordings.blackbox.should_trigger``:
-into WARNING or DANGER, or a SENSOR_FAULT out of a running state). When the module is missing
+waits for a disk). The trigger rule is the pipeline's (``pipeline.should_trigger``: into
+WARNING or DANGER, or a SENSOR_FAULT out of a running state), shared with the replay. When the module is missing
 the hook is inert (and says so in the node diagnostic); a recorder that raises is counted,
 never fatal.
 """
@@ -16,7 +18,6 @@ from __future__ import annotations
 
 from rclpy.serialization import serialize_message
 
-from rollover_monitor.risk.levels import Level
 
 
 def _load_recorder():
@@ -25,21 +26,6 @@ def _load_recorder():
     except ImportError as exc:
         return None, f'{type(exc).__name__}: {exc}'
     return BlackBox, ''
-
-
-def _fallback_should_trigger(old, new) -> bool:
-    """Into WARNING or DANGER (or higher), or a SENSOR_FAULT out of a running state."""
-    if new is None or new == old:
-        return False
-    if new == Level.SENSOR_FAULT:
-        return old is not None and old != Level.SENSOR_FAULT
-    return new >= Level.WARNING and (old is None or old == Level.SENSOR_FAULT or new > old)
-
-
-try:   # the replay's rule, so that node and replay write the same black boxes
-    from rollover_monitor.recordings.blackbox import should_trigger
-except ImportError:  # pragma: no cover - recordings package without the black box
-    should_trigger = _fallback_should_trigger
 
 
 class BlackBoxHook:
@@ -89,14 +75,12 @@ class BlackBoxHook:
         except Exception as exc:  # noqa: BLE001
             self._fail('add', exc)
 
-    def level_changed(self, out, old) -> None:
-        """Trigger on a level change that is a black-box event (see should_trigger)."""
-        new = out.level
-        if not self.active or old is None or not should_trigger(old, new):
+    def trigger(self, clock_ns: int, reason: str) -> None:
+        """A black-box event (the pipeline's ``should_trigger`` rule) at `clock_ns`."""
+        if not self.active:
             return
-        reason = new.name + (f' {out.risk.reasons[0]}' if out.risk.reasons else '')
         try:
-            self.box.trigger(int(out.stamp_ns), reason)
+            self.box.trigger(int(clock_ns), reason)
             self.triggers += 1
         except Exception as exc:  # noqa: BLE001
             self._fail('trigger', exc)

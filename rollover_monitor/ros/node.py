@@ -7,13 +7,15 @@ import math
 import sys
 
 import rclpy
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from rollover_monitor import conversions, topics
 from rollover_monitor.monitor import DIAG_OK, DIAG_WARN, Diagnostic, Monitor, diagnostic_strings
 from rollover_monitor.paths import default_tractor_file
-from rollover_monitor.recordings.schedule import OutputSchedule, tick_period_s
+from rollover_monitor.pipeline import Pipeline
+from rollover_monitor.recordings.schedule import tick_period_s
 from rollover_monitor.ros.blackbox_hook import BlackBoxHook
 from rollover_monitor.ros.can_input import CanInput
 from rollover_monitor.ros.messages import message_class, qos_for_topic
@@ -42,17 +44,20 @@ class RolloverMonitorNode(Node):
         except Exception as exc:  # noqa: BLE001 - TractorError and friends
             raise ConfigurationError(f'{type(exc).__name__}: {exc}') from None
         self.monitor = Monitor(tractor, settings)
-        # When to publish: the replay's rule (recordings/schedule.py), so that a replayed bag
-        # shows the same output messages as the live node did.
-        self.schedule = OutputSchedule(self.monitor, self.values['diagnostics.period_s'], NODE_NAME)
-        self.level = None
+        # After each monitor step: the replay's pipeline (output rule, level changes, black-box
+        # triggers), so that a replayed bag shows the same output messages as the live node did.
+        self.pipeline = Pipeline(self.monitor, self.values['diagnostics.period_s'], NODE_NAME,
+                                 extra_diagnostics=self._shell_diagnostics)
         self.blackbox = BlackBoxHook(self.values, self.get_logger())
         can_enabled = bool(self.values['can.enabled'])
         self.outputs = Outputs(self, self.blackbox, can_topics=can_enabled)
         self.params = ParameterGuard(self, self.values, self._on_parameter)
 
         sub = self.create_subscription
-        sub(message_class(topics.INPUT_TOPICS[topics.IMU]), topics.IMU, self._on_imu, qos_for_topic(topics.IMU))
+        lost = {name: SubscriptionEventCallbacks(message_lost=lambda info, n=name: self._on_lost(n, info))
+                for name in ('imu', 'speed', 'slope')}
+        sub(message_class(topics.INPUT_TOPICS[topics.IMU]), topics.IMU, self._on_imu, qos_for_topic(topics.IMU),
+            event_callbacks=lost['imu'])
         # CAN values come either from the node's own bus reader (can.enabled: it publishes /can/*
         # and feeds the monitor directly) or from /can/* topics (another CAN driver, bag playback).
         # Never both: the node would otherwise receive its own publications and count each twice.
@@ -61,8 +66,10 @@ class RolloverMonitorNode(Node):
             self.can = CanInput(self, self.values, self._on_can_values, f'{NODE_NAME}: can bus')
         else:
             for topic in _CAN_KIND:
+                kind = 'slope' if _CAN_KIND[topic] == 'slope' else 'speed'
                 sub(message_class(topics.INPUT_TOPICS[topic]), topic,
-                    lambda msg, t=topic: self._on_can_topic(t, msg), qos_for_topic(topic))
+                    lambda msg, t=topic: self._on_can_topic(t, msg), qos_for_topic(topic),
+                    event_callbacks=lost[kind])
 
         # The tick (ROS clock: follows /clock with use_sim_time) re-evaluates staleness, so a
         # silent input turns into SENSOR_FAULT within its timeout; it also paces /diagnostics.
@@ -74,47 +81,54 @@ class RolloverMonitorNode(Node):
             f'CAN {self.can.description if self.can else "from /can/* topics"}, tick {self.tick_period_s * 1e3:.0f} ms')
 
     # ---------------------------------------------------------------- inputs
+    # Every input is judged on its arrival time on the node's clock (silence, holds, the black
+    # box); the filter gets the header stamps.
+    def _now(self) -> int:
+        return self.get_clock().now().nanoseconds
+
     @guarded('imu')
     def _on_imu(self, msg):
-        self.blackbox.add(topics.IMU, topics.INPUT_TOPICS[topics.IMU], conversions.stamp_ns_of(msg), msg)
-        self._handle(self.monitor.update_imu(conversions.imu_sample(msg)))
+        now = self._now()
+        self.blackbox.add(topics.IMU, topics.INPUT_TOPICS[topics.IMU], now, msg)
+        self._handle(self.pipeline.imu(conversions.imu_sample(msg), now, msg.header.frame_id))
 
     @guarded('can_topic')
     def _on_can_topic(self, topic, msg):
-        self.blackbox.add(topic, topics.INPUT_TOPICS[topic], conversions.stamp_ns_of(msg), msg)
-        self._feed(topic, msg)
+        now = self._now()
+        self.blackbox.add(topic, topics.INPUT_TOPICS[topic], now, msg)
+        self._feed(topic, msg, now)
 
     @guarded('can_values')
     def _on_can_values(self, values):
-        for item in conversions.can_value_messages(values):
-            self._feed(item[0], self.outputs.publish_plain(item))
+        now = self._now()
+        for item in conversions.can_value_messages(values, self.monitor.settings.base_frame):
+            self._feed(item[0], self.outputs.publish_plain(item, now), now)
 
-    def _feed(self, topic, msg):
+    def _feed(self, topic, msg, now):
         # The same conversion a /can/* subscriber (or the replay of a bag) applies.
         for meas in conversions.input_measurements(_CAN_KIND[topic], msg):
-            self._handle(self.monitor.update_measurement(meas))
+            self._handle(self.pipeline.measurement(meas, now))
+
+    def _on_lost(self, name, info):
+        self.pipeline.message_lost(name, int(getattr(info, 'total_count_change', 0)))
 
     @guarded('tick')
     def _on_tick(self):
-        now = self.get_clock().now().nanoseconds
-        out = self.monitor.tick(now)
-        self._handle(out, tick=True)
-        self.blackbox.poll(out.stamp_ns)
+        step = self.pipeline.tick(self._now())
+        self._handle(step)
+        self.blackbox.poll(step.out.clock_ns)
 
     # ---------------------------------------------------------------- outputs
-    def _handle(self, out, tick=False):
-        old = self.level
-        if out.level != old:
-            self.level = out.level
-            self.get_logger().info(f'level {old.name if old is not None else "-"} -> {out.level.name}'
-                                   + (f' ({"; ".join(out.risk.reasons)})' if out.risk.reasons else ''))
-        msgs = self.schedule.after_tick(out) if tick else self.schedule.after_update(out)
-        for item in msgs:
-            if item[0] == topics.DIAGNOSTICS:
-                item[3]['status'].extend(conversions.status_fields(d) for d in self._shell_diagnostics())
-            self.outputs.publish_plain(item)
-        if out.level != old:
-            self.blackbox.level_changed(out, old)
+    def _handle(self, step):
+        out = step.out
+        for item in step.messages:
+            self.outputs.publish_plain(item, out.clock_ns)
+        ev = step.level_event
+        if ev is not None:
+            self.get_logger().info(f'level {ev.old.name} -> {ev.new.name}'
+                                   + (f' ({"; ".join(ev.reasons)})' if ev.reasons else ''))
+        if step.trigger is not None:
+            self.blackbox.trigger(out.clock_ns, step.trigger)
 
     def _shell_diagnostics(self):
         """Statuses of this shell, appended to the monitor's in every /diagnostics."""
@@ -145,10 +159,7 @@ class RolloverMonitorNode(Node):
             self.monitor.risk.advice = advice
             self.monitor.settings = with_advice(self.monitor.settings, advice)
         elif name == 'diagnostics.period_s':
-            sch = self.schedule
-            sch.diag_period_ns = max(int(round(value * 1e9)), 1)
-            if sch.next_diag_ns is not None and self.monitor.clock_ns is not None:
-                sch.next_diag_ns = min(sch.next_diag_ns, self.monitor.clock_ns + sch.diag_period_ns)
+            self.pipeline.set_diagnostics_period(value)
         elif name == 'blackbox.enabled':
             self.blackbox.enabled = bool(value)
         self.get_logger().info(f'parameter {name} = {value!r}')

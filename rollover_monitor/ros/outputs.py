@@ -36,24 +36,16 @@ class Outputs:
             self._pubs[topic] = node.create_publisher(message_class(msgtype), topic, qos_for_topic(topic),
                                                       event_callbacks=quiet)
 
-    def publish_plain(self, item):
-        """Publish one plain message; returns the rclpy message (for feeding the monitor)."""
-        topic, msgtype, stamp_ns, fields = item
+    def publish_plain(self, item, clock_ns: int):
+        """Publish one plain message; returns the rclpy message (for feeding the monitor).
+        `clock_ns`: the node clock now, the black box's time key."""
+        topic, msgtype, _stamp_ns, fields = item
         msg = to_message(msgtype, fields)
         self._pubs[topic].publish(msg)
         self.published += 1
         if self.blackbox is not None:
-            self.blackbox.add(topic, msgtype, stamp_ns, msg)
+            self.blackbox.add(topic, msgtype, clock_ns, msg)
         return msg
-
-    def publish_output(self, out, status_diag):
-        """The typed outputs of one MonitorOutput plus /rollover/status."""
-        for item in conversions.output_messages(out):
-            self.publish_plain(item)
-        self.publish_plain(conversions.status_message(status_diag, out.stamp_ns))
-
-    def publish_diagnostics(self, diags, stamp_ns):
-        self.publish_plain(conversions.diagnostics_message(diags, stamp_ns))
 
 
 def guarded(name: str):

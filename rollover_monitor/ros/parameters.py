@@ -125,6 +125,11 @@ class ParameterGuard:
         for prm in params:
             name = prm.name
             if name == 'use_sim_time':
+                # Switching the clock under a running monitor would stop its watchdog tick (no
+                # /clock yet) or jump every timeout: it is chosen at start only.
+                if bool(prm.value) != bool(self.node.get_parameter('use_sim_time').value):
+                    return self._reject('parameter "use_sim_time" is read-only: set it at start '
+                                        '(-p use_sim_time:=true)')
                 continue
             spec = PARAM_BY_NAME.get(name)
             if spec is None:
