@@ -361,6 +361,10 @@ class Monitor:
                       'expected_rate_hz': f'{self.expected_hz[name]:g}',
                       'rate_hz': 'unknown' if st.rate_hz is None else f'{st.rate_hz:.1f}'}
             values.update({f'rejected_{k}': v for k, v in st.reasons.items() if v})
+            if name == 'imu':
+                fc = self.filter.counters      # REP-145: covariance[0] = -1, reading not provided
+                values.update({'disregarded_gyro': fc.get('gyro_disregarded', 0),
+                               'disregarded_accel': fc.get('accel_disregarded', 0)})
             if st.offset_ns is not None:
                 values['stamp_offset_s'] = f'{st.offset_ns * 1e-9:.4f}'
             if st.offset_min_ns is not None:

@@ -13,7 +13,7 @@ import pytest
 
 from rollover_monitor.estimation.errors import ConfigError
 from rollover_monitor.estimation.filter import FilterConfig, RollFilter
-from rollover_monitor.estimation.samples import ImuSample, ScalarMeasurement, covariance_or_none
+from rollover_monitor.estimation.samples import NOT_PROVIDED, ImuSample, ScalarMeasurement, covariance_or_none
 
 G = 9.80665
 DEG = math.pi / 180.0
@@ -303,10 +303,16 @@ def test_invalid_imu_samples_are_rejected_and_counted_never_raised():
     assert filt.counters['time_reset'] == 0
     after = filt.state()
     assert after.stamp_ns == before.stamp_ns and after.roll == before.roll
-    # "not provided" markers (-1, NaN, all zeros) are not invalid: defaults are used
-    for cov in (np.full((3, 3), -1.0), np.full((3, 3), math.nan), np.zeros((3, 3))):
+    # all zeros ("unknown") is not invalid: the default noise is used
+    stamp += DT_NS
+    assert filt.update_imu(ImuSample(stamp, [0, 0, 0], [0, 0, G], np.zeros((3, 3)), np.zeros((3, 3)))).accepted
+    # a field "not provided" (-1 or NaN at element 0) is disregarded, the other one used
+    for cov in (np.full((3, 3), -1.0), np.full((3, 3), math.nan)):
         stamp += DT_NS
-        assert filt.update_imu(ImuSample(stamp, [0, 0, 0], [0, 0, G], cov, cov)).accepted
+        assert filt.update_imu(ImuSample(stamp, [0, 0, 0], [0, 0, G], cov, None)).accepted
+        stamp += DT_NS
+        assert filt.update_imu(ImuSample(stamp, [0, 0, 0], [0, 0, G], None, cov)).accepted
+    assert filt.counters['gyro_disregarded'] == filt.counters['accel_disregarded'] == 2
 
 
 def test_invalid_can_values_are_rejected_and_counted():
@@ -548,9 +554,43 @@ def test_message_covariance_is_used_and_rotated():
 
 
 def test_covariance_or_none_maps_ros_markers():
-    assert covariance_or_none([-1.0] + [0.0] * 8) is None
-    assert covariance_or_none([math.nan] * 9) is None
-    assert covariance_or_none([0.0] * 9) is None
+    assert covariance_or_none([-1.0] + [0.0] * 8) == NOT_PROVIDED      # sensor_msgs: disregard the field
+    assert covariance_or_none([math.nan] * 9) == NOT_PROVIDED           # REP-145's NaN marker
+    assert covariance_or_none([0.0] * 9) is None                        # unknown: default noise
     assert covariance_or_none([1.0, 2.0]) is None
     cov = covariance_or_none([1.0, 0, 0, 0, 2.0, 0, 0, 0, 3.0])
     np.testing.assert_array_equal(np.diag(cov), [1.0, 2.0, 3.0])
+
+
+def _settle(filt, n=200, gyro=(0.0, 0.0, 0.0), gyro_cov=None, accel_cov=None, t0=0):
+    for i in range(n):
+        filt.update_imu(ImuSample(t0 + i * 5_000_000, list(gyro), [0.0, 0.0, G], gyro_cov=gyro_cov,
+                                  accel_cov=accel_cov))
+    return filt
+
+
+def test_a_field_marked_not_provided_is_disregarded_and_counted():
+    """REP-145: angular_velocity_covariance[0] = -1 says the gyro reading is not there. A driver
+    that fills the field with 0.5 rad/s of garbage must not move the roll estimate."""
+    not_given = [-1.0] + [0.0] * 8
+    filt = _settle(RollFilter(), gyro=(0.5, 0.0, 0.0), gyro_cov=covariance_or_none(not_given))
+    est = filt.state()
+    assert est.initialised and abs(est.roll) < math.radians(0.5) and abs(est.roll_rate) < 0.05
+    assert filt.counters['gyro_disregarded'] == 200 and filt.counters['gyro_accepted'] == 0
+    fused = _settle(RollFilter(), gyro=(0.5, 0.0, 0.0))            # the same data, gyro fused
+    assert fused.counters['gyro_accepted'] > 100 and fused.counters['gyro_disregarded'] == 0
+
+
+def test_all_zero_covariance_uses_the_configured_noise():
+    zeros = _settle(RollFilter(), gyro=(0.01, 0.0, 0.0), gyro_cov=covariance_or_none([0.0] * 9),
+                    accel_cov=covariance_or_none([0.0] * 9))
+    default = _settle(RollFilter(), gyro=(0.01, 0.0, 0.0))
+    np.testing.assert_array_equal(zeros.covariance(), default.covariance())
+    assert zeros.counters['gyro_disregarded'] == zeros.counters['accel_disregarded'] == 0
+
+
+def test_no_acceleration_provided_defers_initialisation():
+    filt = _settle(RollFilter(), n=10, accel_cov=NOT_PROVIDED)
+    assert not filt.initialised and filt.counters['accel_disregarded'] == 10
+    both = RollFilter().update_imu(ImuSample(0, [0, 0, 0], [0, 0, G], gyro_cov=NOT_PROVIDED, accel_cov=NOT_PROVIDED))
+    assert not both.accepted and both.reason == 'invalid'

@@ -83,6 +83,9 @@ Timing, gating, validation
   Defaults: gyro 1 (one glitch is dropped, a real roll-rate step costs one sample),
   accelerometer 200 (a rollover's own tipping accelerations must not pull the tilt for a
   second), CAN speed 10, CAN roll/pitch 0 (the IMU is primary).
+* Covariances (sensor_msgs/Imu, REP-145): element 0 = -1 (or NaN) means "not provided": that
+  reading is disregarded (not fused; ``counters['gyro_disregarded']`` / ``['accel_disregarded']``);
+  all zeros means "unknown": the configured default noise is used.
 * Gyro and accelerometer parts of an IMU sample are gated separately, each by its own
   marginal NIS, then fused in one 6-dim update when both pass (a bump may spoil the
   accelerometer while the gyro stays good); ``imu_accepted`` counts samples with both parts
@@ -103,7 +106,7 @@ from filterpy.kalman import ExtendedKalmanFilter
 from scipy.stats import chi2
 
 from rollover_monitor.estimation.config import FilterConfig
-from rollover_monitor.estimation.samples import QUANTITIES, ImuSample, ScalarMeasurement
+from rollover_monitor.estimation.samples import NOT_PROVIDED, QUANTITIES, ImuSample, ScalarMeasurement
 
 # state indices
 I_ROLL, I_PITCH, I_P, I_Q, I_R, I_V, I_A, I_BX, I_BY, I_BZ = range(10)
@@ -199,6 +202,7 @@ def _new_counters() -> dict:
         names += [f'{inp}_not_initialised', f'{inp}_out_of_window']
     for inp in ('gyro', 'accel', 'can_roll', 'can_pitch', 'can_speed'):
         names.append(f'{inp}_gate_recovered')
+    names += ['gyro_disregarded', 'accel_disregarded']
     names += ['imu_init_deferred', 'initialised', 'time_reset', 'time_reset_backwards',
               'time_reset_gap', 'numerical_reset', 'reset']
     return dict.fromkeys(names, 0)
@@ -221,10 +225,12 @@ def _vec3(value: Any) -> Optional[np.ndarray]:
     return arr
 
 
-def _cov3(value: Any) -> tuple[bool, Optional[np.ndarray]]:
-    """(valid, covariance or None for 'not provided')."""
+def _cov3(value: Any) -> tuple[bool, Any]:
+    """(valid, covariance, None for 'unknown: default noise', or NOT_PROVIDED: disregard)."""
     if value is None:
         return True, None
+    if isinstance(value, str):
+        return (True, NOT_PROVIDED) if value == NOT_PROVIDED else (False, None)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -233,8 +239,10 @@ def _cov3(value: Any) -> tuple[bool, Optional[np.ndarray]]:
         return False, None
     arr = arr.reshape(3, 3)
     first = arr[0, 0]
-    if first == -1.0 or math.isnan(first) or not np.any(arr):
-        return True, None                 # sensor_msgs: -1 / NaN / all zeros = not provided
+    if first == -1.0 or math.isnan(first):
+        return True, NOT_PROVIDED        # sensor_msgs: element 0 = -1 (REP-145: or NaN) = not provided
+    if not np.any(arr):
+        return True, None                 # all zeros = covariance unknown
     if not np.all(np.isfinite(arr)) or np.any(np.diag(arr) < 0.0):
         return False, None
     return True, 0.5 * (arr + arr.T)
@@ -331,9 +339,20 @@ class RollFilter:
             self.counters['imu_invalid'] += 1
             return UpdateResult(False, 'invalid', detail=parsed)
         stamp, gyro, accel, r_gyro, r_accel = parsed
-        self._last_fy = float(accel[1])
+        use_g, use_a = r_gyro is not None, r_accel is not None
+        for name, used in (('gyro', use_g), ('accel', use_a)):
+            if not used:
+                self.counters[f'{name}_disregarded'] += 1      # covariance[0] = -1: not provided
+        if not use_g:
+            gyro, r_gyro = np.zeros(3), self._r_gyro_default
+        if use_a:
+            self._last_fy = float(accel[1])
 
         if not self._initialised:
+            if not use_a:
+                self.counters['imu_init_deferred'] += 1
+                return UpdateResult(False, 'not_initialised',
+                                    detail='no linear acceleration provided to initialise from')
             return self._initialise(stamp, gyro, accel, r_gyro)
         if self._last_imu is not None and stamp <= self._last_imu:
             return self._time_reset('backwards', stamp, gyro, accel, r_gyro,
@@ -349,9 +368,11 @@ class RollFilter:
             self._last_imu = stamp
             z_g, z_a = gyro.reshape(3, 1), accel.reshape(3, 1)
             hx_g, H_g = self._gyro_model()
-            g_ok, g_nis, g_note = self._gate('gyro', z_g - hx_g, H_g, r_gyro)
+            g_ok, g_nis, g_note = (self._gate('gyro', z_g - hx_g, H_g, r_gyro) if use_g
+                                   else (False, 0.0, ''))
             hx_a, H_a = self._accel_model()
-            a_ok, a_nis, a_note = self._gate('accel', z_a - hx_a, H_a, r_accel)
+            a_ok, a_nis, a_note = (self._gate('accel', z_a - hx_a, H_a, r_accel) if use_a
+                                   else (False, 0.0, ''))
             if g_ok and a_ok:              # one joint update == the two sequential ones
                 R6 = np.zeros((6, 6))
                 R6[:3, :3] = r_gyro
@@ -370,8 +391,8 @@ class RollFilter:
             return self._numerical_reset(str(exc))
         if not self._healthy():
             return self._numerical_reset('state or covariance not finite')
-        parts = {'gyro': g_nis, 'accel': a_nis}
-        gated = tuple(n for n, ok in (('gyro', g_ok), ('accel', a_ok)) if not ok)
+        parts = {n: v for n, v, used in (('gyro', g_nis, use_g), ('accel', a_nis, use_a)) if used}
+        gated = tuple(n for n, ok, used in (('gyro', g_ok, use_g), ('accel', a_ok, use_a)) if used and not ok)
         nis = g_nis + a_nis
         detail = '; '.join(n for n in (g_note, a_note) if n)
         if gated:
@@ -452,10 +473,18 @@ class RollFilter:
             return 'gyro_cov is not a valid 3x3 covariance'
         if not ok_a:
             return 'accel_cov is not a valid 3x3 covariance'
+        if cov_g is NOT_PROVIDED and cov_a is NOT_PROVIDED:
+            return 'neither angular velocity nor linear acceleration provided (covariance[0] = -1)'
         rot = self._rot
-        r_gyro = self._r_gyro_default if cov_g is None else rot @ cov_g @ rot.T
-        r_accel = (self._r_accel_default if cov_a is None
-                   else rot @ cov_a @ rot.T + self._accel_model_var)
+        if cov_g is NOT_PROVIDED:
+            r_gyro = None
+        else:
+            r_gyro = self._r_gyro_default if cov_g is None else rot @ cov_g @ rot.T
+        if cov_a is NOT_PROVIDED:
+            r_accel = None
+        else:
+            r_accel = (self._r_accel_default if cov_a is None
+                       else rot @ cov_a @ rot.T + self._accel_model_var)
         return int(stamp), rot @ gyro, rot @ accel, r_gyro, r_accel
 
     def _parse_scalar(self, meas: Any, quantity: str):

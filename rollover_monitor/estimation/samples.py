@@ -54,12 +54,19 @@ class ScalarMeasurement:
     variance: Optional[float] = None
 
 
-def covariance_or_none(values: Sequence[float] | np.ndarray | None) -> Optional[np.ndarray]:
-    """Map a ROS row-major 9-element covariance to a 3x3 array, or ``None`` if not provided.
+#: an ``ImuSample`` covariance meaning "this field is not provided: disregard it" (sensor_msgs:
+#: element 0 = -1; REP-145 also allows NaN there)
+NOT_PROVIDED = 'not provided'
 
-    sensor_msgs marks "not provided" with element 0 == -1 and "unknown" with all zeros;
-    REP-145 also mentions NaN: all of these (and ``None`` or a wrong length) give ``None``.
-    Other non-finite elements are kept, so that the filter can reject the sample as invalid.
+
+def covariance_or_none(values: Sequence[float] | np.ndarray | None):
+    """Map a ROS row-major 9-element covariance to what ``ImuSample`` carries.
+
+    sensor_msgs/Imu: element 0 == -1 (or NaN, REP-145) means "this field is not provided":
+    ``NOT_PROVIDED`` (the filter disregards that block and counts it). All zeros means
+    "covariance unknown": ``None`` (the configured default noise). ``None`` or a wrong length
+    also gives ``None``. Other values give the 3x3 array; non-finite elements are kept, so that
+    the filter rejects the sample as invalid.
     """
     if values is None:
         return None
@@ -70,6 +77,8 @@ def covariance_or_none(values: Sequence[float] | np.ndarray | None) -> Optional[
     if arr.size != 9:
         return None
     first = float(arr[0])
-    if first == -1.0 or math.isnan(first) or not np.any(arr):
+    if first == -1.0 or math.isnan(first):
+        return NOT_PROVIDED
+    if not np.any(arr):
         return None
     return arr.reshape(3, 3).copy()

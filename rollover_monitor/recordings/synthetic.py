@@ -18,8 +18,11 @@ T0_NS = 1_700_000_000 * 1_000_000_000
 
 
 def imu_fields(stamp_ns, gyro, accel, frame_id='imu_link'):
+    """An Imu as a driver without an orientation estimate publishes it: orientation covariance
+    element 0 = -1 (not provided), rate and acceleration covariances all zeros (unknown)."""
     return {'header': conversions.header(stamp_ns, frame_id), 'orientation': {'w': 1.0},
             'orientation_covariance': [-1.0] + [0.0] * 8,
+            'angular_velocity_covariance': [0.0] * 9, 'linear_acceleration_covariance': [0.0] * 9,
             'angular_velocity': dict(zip('xyz', map(float, gyro))),
             'linear_acceleration': dict(zip('xyz', map(float, accel)))}
 

@@ -57,19 +57,21 @@ def imu_fields(stamp_ns: int, roll: float, roll_rate: float = 0.0, speed: float 
 
     Steady turn at constant roll and pitch (θ = 0): the Euler kinematics need q = r·tanφ.
     Specific force (REP-145, the estimator's model): f = (0, g·sinφ + v·r, g·cosφ − v·q).
-    Covariance element 0 = −1: not provided.
+    Covariances as a real IMU driver publishes them (sensor_msgs/Imu, REP-145): all zeros
+    ("unknown": the monitor uses its configured noise) for the rates and the accelerations,
+    element 0 = −1 ("not provided") only for the orientation, which this IMU does not estimate.
     """
     p = roll_rate
     r = yaw_rate
     q = r * math.tan(roll)
     fy = G * math.sin(roll) + speed * r
     fz = G * math.cos(roll) - speed * q
-    not_given = [-1.0] + [0.0] * 8
+    not_given, unknown = [-1.0] + [0.0] * 8, [0.0] * 9
     return {'header': conversions.header(stamp_ns, frame_id),
             'orientation': {'x': 0.0, 'y': 0.0, 'z': 0.0, 'w': 1.0},
             'orientation_covariance': not_given,
-            'angular_velocity': {'x': p, 'y': q, 'z': r}, 'angular_velocity_covariance': not_given,
-            'linear_acceleration': {'x': 0.0, 'y': fy, 'z': fz}, 'linear_acceleration_covariance': not_given}
+            'angular_velocity': {'x': p, 'y': q, 'z': r}, 'angular_velocity_covariance': unknown,
+            'linear_acceleration': {'x': 0.0, 'y': fy, 'z': fz}, 'linear_acceleration_covariance': unknown}
 
 
 def imu_message(stamp_ns: int, roll: float, **kwargs):
