@@ -190,7 +190,9 @@ def _send(bus, arb, data, extended=True):
 
 def test_malformed_and_unknown_frames_are_counted_in_can_diagnostic(make):
     channel = unique('rollover_faults')
-    h = make({'can.interface': 'virtual', 'can.channel': channel, 'diagnostics.period_s': 0.1}, sim_time=False)
+    h = make({'can.interface': 'virtual', 'can.channel': channel, 'diagnostics.period_s': 0.1,
+              'inputs.imu_timeout_s': 1.0, 'inputs.speed_timeout_s': 2.0, 'inputs.recovery_hold_s': 0.1},
+             sim_time=False)
     bus = can.Bus(interface='virtual', channel=channel)
     try:
         ssi2_id, ssi2 = encode_ssi2(ROLL, 0.0)
@@ -254,7 +256,9 @@ def test_can_log_file_is_replayed_then_reported_finished(make, tmp_path):
         frames += [(t0 + k * 50_000_000, ssi2_id, ssi2, True), (t0 + k * 50_000_000 + 1000, wbsd_id, wbsd, True)]
     log = tmp_path / 'bus.log'
     write_log(log, frames)
-    h = make({'can.log_file': str(log), 'diagnostics.period_s': 0.1}, sim_time=False)
+    # wall clock (the node stamps CAN frames on receipt): timeouts wide enough for a loaded machine
+    h = make({'can.log_file': str(log), 'diagnostics.period_s': 0.1, 'inputs.imu_timeout_s': 1.0,
+              'inputs.speed_timeout_s': 2.0, 'inputs.recovery_hold_s': 0.1}, sim_time=False)
     end = time.monotonic() + 1.2
     while time.monotonic() < end:
         h.publish_imu(ROLL, speed=1.0)

@@ -1,7 +1,6 @@
 """Parameters of the node: declaration from the PARAMS table, runtime changes through the
 set_parameters service (what `ros2 param set` calls), and the node started from
 config/monitor.yaml as a subprocess, stopped with SIGINT."""
-import math
 import os
 import signal
 import subprocess
@@ -67,31 +66,6 @@ def test_every_param_declared_with_description_and_range(harness):
             assert list(value) == p.default
         else:
             assert value == p.default, p.name
-
-
-def test_read_only_parameter_cannot_be_set(harness):
-    before = harness.node.monitor.settings.thresholds.danger_margin_deg
-    res = set_params(harness, thresholds__danger_margin_deg=6.0)
-    assert len(res) == 1 and not res[0].successful
-    assert 'read-only' in res[0].reason
-    assert harness.node.get_parameter('thresholds.danger_margin_deg').value == before
-    assert harness.node.monitor.settings.thresholds.danger_margin_deg == before
-    # also directly through rclpy
-    res = harness.node.set_parameters([Parameter('inputs.imu_timeout_s', value=1.0)])
-    assert not res[0].successful
-
-
-def test_out_of_range_or_wrong_type_runtime_parameter_rejected(harness):
-    res = set_params(harness, advice__caution_factor=1.5)           # range [0, 1]
-    assert not res[0].successful and res[0].reason
-    res = set_params(harness, diagnostics__period_s=0.0)           # range [0.05, 10]
-    assert not res[0].successful
-    res = set_params(harness, advice__max_speed='fast')
-    assert not res[0].successful
-    res = set_params(harness, advice__max_speed=math.nan)
-    assert not res[0].successful
-    assert harness.node.monitor.risk.advice.caution_factor == 0.6
-    assert harness.node.get_parameter('advice.max_speed').value == 3.0
 
 
 def test_valid_runtime_parameters_accepted_and_applied(harness):

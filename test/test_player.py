@@ -128,8 +128,14 @@ def test_player_main_reports_bad_bag(tmp_path, capsys):
 
 
 def test_node_on_sim_time_follows_the_player(tmp_path):
-    """End to end: the player publishes a tip recording at 4x with /clock; the monitor node (use_sim_time,
-    CAN from /can/* topics) warns in the same order as the offline replay of the same bag."""
+    """End to end: the player, in its own process, publishes a tip recording at 2x with /clock; the
+    monitor node (use_sim_time, CAN from /can/* topics) warns in the same order as the offline
+    replay of the same bag, and fuses what it receives (a ratio, not a count: best-effort inputs on
+    a loaded machine may drop messages, and each drop is counted)."""
+    import os
+    import subprocess
+    import sys
+
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
@@ -138,38 +144,38 @@ def test_node_on_sim_time_follows_the_player(tmp_path):
     from rollover_monitor.recordings.replay import replay
     from rollover_monitor.ros.messages import message_class, qos_for_topic
     from rollover_monitor.ros.node import RolloverMonitorNode
-    from rollover_monitor.ros.player import Player
-    from rollover_monitor.ros.testing import init_context
+    from rollover_monitor.ros.testing import init_context, test_domain_id
     from rollover_monitor.tractor import load_tractor
 
     bag = synthetic.write_bag(tmp_path / 'tip', synthetic.tip_messages(10.0))
     offline = replay(bag, tmp_path / 'out', tractor=load_tractor(default_tractor_file()))
     offline_seq = [c['to'] for c in offline.summary['levels']['changes']]
     ctx = init_context()
+    player = None
     try:
         node = RolloverMonitorNode(context=ctx, parameter_overrides=[
             Parameter('use_sim_time', value=True), Parameter('can.enabled', value=False),
             Parameter('blackbox.enabled', value=False),
-            # at 4x a 0.1 s IMU timeout is 25 ms of wall time: a loaded machine would insert faults;
-            # this test is about the order of the risk levels (timeouts: test_node_faults.py)
+            # a loaded machine may starve the node for a while: this test is about the order of
+            # the risk levels and the fusion ratio (timeouts: test_node_faults.py, on stepped sim time)
             Parameter('inputs.imu_timeout_s', value=1.0), Parameter('inputs.speed_timeout_s', value=2.0)])
         probe = rclpy.create_node('test_player_probe', context=ctx)
         levels = []
         probe.create_subscription(message_class(topics.OUTPUT_TOPICS[topics.LEVEL]), topics.LEVEL,
                                   lambda m: levels.append(m.data), qos_for_topic(topics.LEVEL))
-        play_node = rclpy.create_node('test_player_e2e', context=ctx)
-        player = Player(play_node, Playback(bag, rate=4.0))
         ex = SingleThreadedExecutor(context=ctx)
-        for n in (node, probe, play_node):
+        for n in (node, probe):
             ex.add_node(n)
-        deadline = time.monotonic() + 10.0
-        while time.monotonic() < deadline and not player.wait_for_subscribers(
-                [topics.IMU, topics.CAN_WHEEL_SPEED, topics.CAN_SLOPE, '/clock'], 0.01):
-            ex.spin_once(timeout_sec=0.01)
-        th = threading.Thread(target=player.run)
-        th.start()
-        while th.is_alive():
+        env = dict(os.environ, ROS_DOMAIN_ID=str(test_domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+        wait = [a for t in (topics.IMU, topics.CAN_WHEEL_SPEED, topics.CAN_SLOPE)
+                for a in ('--wait-for-subscriber', t)]
+        player = subprocess.Popen([sys.executable, '-m', 'rollover_monitor.ros.player', str(bag), '--rate', '2',
+                                   '--quiet', '--wait-timeout', '30', *wait], env=env,
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 90.0
+        while player.poll() is None and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.005)
+        assert player.poll() == 0, player.communicate()
         end = time.monotonic() + 0.5
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.005)
@@ -180,10 +186,15 @@ def test_node_on_sim_time_follows_the_player(tmp_path):
         names = [['OK', 'CAUTION', 'WARNING', 'DANGER', 'SENSOR_FAULT'][x] for x in seq]
         assert names[-4:] == offline_seq[-4:] == ['OK', 'CAUTION', 'WARNING', 'DANGER'], (names, offline_seq)
         assert node.get_clock().now().nanoseconds >= T0 + 9_000_000_000       # the node ran on the bag's time
-        counts = node.monitor.counts()
-        assert counts['imu']['received'] >= 900                             # best effort: nearly all
+        imu = node.monitor.counts()['imu']
+        assert imu['received'] >= 500                                    # at least half arrives even when loaded
+        assert imu['processed'] >= 0.95 * imu['received'], imu            # and what arrives is fused
+        assert imu['received'] + imu['missed'] >= 990, imu               # every drop inside the run is counted
         ex.shutdown()
-        for n in (node, probe, play_node):
+        for n in (node, probe):
             n.destroy_node()
     finally:
+        if player is not None and player.poll() is None:
+            player.kill()
+            player.wait()
         rclpy.shutdown(context=ctx)

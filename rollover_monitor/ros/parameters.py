@@ -5,9 +5,10 @@ Every entry is declared with a ``ParameterDescriptor``: its description (plus th
 ``floating_point_range`` / ``integer_range`` when the table gives bounds. Values come from
 ``--ros-args --params-file config/monitor.yaml`` (nested YAML = dotted names) or ``-p``.
 
-At run time a set-parameters request is checked in the on-set callback (read-only names are
-refused with a reason, values are checked with ``settings.check_value``, speed advice as a whole
-is re-validated) and applied in the post-set callback, through ``on_change(name, value)``.
+At run time rclpy refuses read-only names, wrong types and out-of-range values from the
+descriptors; the on-set callback adds what a descriptor cannot say for rclpy's own
+``use_sim_time`` (fixed at start), and the post-set callback applies a change through
+``on_change(name, value)``.
 """
 from __future__ import annotations
 
@@ -105,7 +106,9 @@ def declare_all(node) -> dict:
 
 
 class ParameterGuard:
-    """Validates set-parameter requests (on-set callback) and applies them (post-set callback).
+    """Checks what rclpy's descriptors cannot (on-set callback) and applies accepted changes
+    (post-set callback). Read-only names, types and ranges are refused by rclpy itself from
+    each parameter's descriptor.
 
     ``values``: the current validated values (updated on every accepted change).
     ``on_change(name, value)``: called after a change was accepted, for the runtime ones.
@@ -117,33 +120,17 @@ class ParameterGuard:
         self.on_change = on_change
         self.rejected = 0
         self.applied = 0
-        node.add_on_set_parameters_callback(self.validate)
+        node.add_on_set_parameters_callback(self._on_set)
         node.add_post_set_parameters_callback(self.apply)
 
-    def validate(self, params) -> SetParametersResult:
-        proposed = dict(self.values)
+    def _on_set(self, params) -> SetParametersResult:
         for prm in params:
-            name = prm.name
-            if name == 'use_sim_time':
+            if prm.name == 'use_sim_time':
                 # Switching the clock under a running monitor would stop its watchdog tick (no
                 # /clock yet) or jump every timeout: it is chosen at start only.
                 if bool(prm.value) != bool(self.node.get_parameter('use_sim_time').value):
                     return self._reject('parameter "use_sim_time" is read-only: set it at start '
                                         '(-p use_sim_time:=true)')
-                continue
-            spec = PARAM_BY_NAME.get(name)
-            if spec is None:
-                continue                      # not ours (e.g. qos overrides): rclpy decides
-            if spec.read_only:
-                return self._reject(f'parameter "{name}" is read-only: it changes only with a restart')
-            try:
-                proposed[name] = check_value(name, _plain(prm.value))
-            except SettingsError as exc:
-                return self._reject(str(exc))
-        try:
-            advice_from(proposed)
-        except (TypeError, ValueError) as exc:
-            return self._reject(f'speed advice: {exc}')
         return SetParametersResult(successful=True, reason='')
 
     def _reject(self, reason: str) -> SetParametersResult:

@@ -30,10 +30,29 @@ _ids = itertools.count()
 Rx = collections.namedtuple('Rx', 'mono sim_ns msg')
 
 
+_domain = {}
+
+
 def test_domain_id() -> int:
-    """ROLLOVER_TEST_DOMAIN_ID if set, else 120 + pid % 100 (valid DDS domains are 0..232)."""
+    """ROLLOVER_TEST_DOMAIN_ID if set, else a domain reserved for this process's lifetime by
+    ``domain_coordinator`` (ros-jazzy-domain-coordinator: it holds a local port per domain, so
+    test processes running in parallel on one machine never share a domain)."""
     env = os.environ.get('ROLLOVER_TEST_DOMAIN_ID')
-    return int(env) if env else 120 + os.getpid() % 100
+    if env:
+        return int(env)
+    if 'id' not in _domain:
+        import contextlib
+
+        import domain_coordinator
+        start = os.getpid()
+
+        def selector(state=[start]):      # noqa: B006 - a counter kept between calls
+            state[0] += 1
+            return state[0] % 100 + 1
+        stack = contextlib.ExitStack()
+        _domain['id'] = stack.enter_context(domain_coordinator.domain_id(selector))
+        _domain['stack'] = stack            # released when the process ends
+    return _domain['id']
 
 
 test_domain_id.__test__ = False  # not a pytest test
