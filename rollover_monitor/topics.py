@@ -1,5 +1,10 @@
 """Topic names, message types and QoS kinds of the monitor, shared by the node, the replay and
-the player. Names are the defaults; remap them with --ros-args -r or the replay's --remap."""
+the player. Names are the defaults; remap them with --ros-args -r or the replay's --remap.
+
+The names below are as a recording (bag) holds them for a node in the root namespace. The node
+itself uses them relative to its namespace (``ros_name``: ``imu/data``, ``rollover/level``, ...),
+so ``--ros-args -r __ns:=/left`` gives ``/left/imu/data``; ``/diagnostics`` stays absolute, as
+every aggregator expects."""
 
 IMU = '/imu/data'                       # sensor_msgs/msg/Imu, input
 CAN_SLOPE = '/can/slope'                # geometry_msgs/msg/Vector3Stamped: x = roll, y = pitch (rad, REP-103); NaN = not available
@@ -44,3 +49,8 @@ OUTPUT_TOPICS = {
 QOS = {topic: 'sensor' for topic in INPUT_TOPICS}
 QOS.update({topic: 'latched' for topic in OUTPUT_TOPICS})
 QOS[DIAGNOSTICS] = 'diagnostics'
+
+
+def ros_name(topic: str) -> str:
+    """The name the node uses for `topic`: relative to its namespace, except /diagnostics."""
+    return topic if topic == DIAGNOSTICS else topic.lstrip('/')

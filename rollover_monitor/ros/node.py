@@ -33,6 +33,9 @@ class RolloverMonitorNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
+        # Status names from the node's own name (with its namespace, so that two monitors on one
+        # robot report apart on the absolute /diagnostics): "<ns>/<node>: <task>".
+        self.status_prefix = self.get_fully_qualified_name().lstrip('/')
         self.callback_errors = {}
         self._error_logged = {}
         self.values = declare_all(self)
@@ -46,7 +49,7 @@ class RolloverMonitorNode(Node):
         self.monitor = Monitor(tractor, settings)
         # After each monitor step: the replay's pipeline (output rule, level changes, black-box
         # triggers), so that a replayed bag shows the same output messages as the live node did.
-        self.pipeline = Pipeline(self.monitor, self.values['diagnostics.period_s'], NODE_NAME,
+        self.pipeline = Pipeline(self.monitor, self.values['diagnostics.period_s'], self.status_prefix,
                                  extra_diagnostics=self._shell_diagnostics)
         self.blackbox = BlackBoxHook(self.values, self.get_logger())
         can_enabled = bool(self.values['can.enabled'])
@@ -56,18 +59,20 @@ class RolloverMonitorNode(Node):
         sub = self.create_subscription
         lost = {name: SubscriptionEventCallbacks(message_lost=lambda info, n=name: self._on_lost(n, info))
                 for name in ('imu', 'speed', 'slope')}
-        sub(message_class(topics.INPUT_TOPICS[topics.IMU]), topics.IMU, self._on_imu, qos_for_topic(topics.IMU),
-            event_callbacks=lost['imu'])
+        # Topics relative to the node's namespace (imu/data, can/..., rollover/...); /diagnostics
+        # stays absolute (topics.ros_name).
+        sub(message_class(topics.INPUT_TOPICS[topics.IMU]), topics.ros_name(topics.IMU), self._on_imu,
+            qos_for_topic(topics.IMU), event_callbacks=lost['imu'])
         # CAN values come either from the node's own bus reader (can.enabled: it publishes /can/*
         # and feeds the monitor directly) or from /can/* topics (another CAN driver, bag playback).
         # Never both: the node would otherwise receive its own publications and count each twice.
         self.can = None
         if can_enabled:
-            self.can = CanInput(self, self.values, self._on_can_values, f'{NODE_NAME}: can bus')
+            self.can = CanInput(self, self.values, self._on_can_values, f'{self.status_prefix}: can bus')
         else:
             for topic in _CAN_KIND:
                 kind = 'slope' if _CAN_KIND[topic] == 'slope' else 'speed'
-                sub(message_class(topics.INPUT_TOPICS[topic]), topic,
+                sub(message_class(topics.INPUT_TOPICS[topic]), topics.ros_name(topic),
                     lambda msg, t=topic: self._on_can_topic(t, msg), qos_for_topic(topic),
                     event_callbacks=lost[kind])
 
@@ -149,7 +154,7 @@ class RolloverMonitorNode(Node):
             level, msg = DIAG_WARN, f'{errors} callback errors'
         elif self.blackbox.enabled and (not self.blackbox.available or self.blackbox.failing):
             level, msg = DIAG_WARN, 'black box enabled but not recording: ' + values.get('blackbox_last_error', '')
-        return Diagnostic(f'{NODE_NAME}: node', level, msg, self.monitor.settings.hardware_id,
+        return Diagnostic(f'{self.status_prefix}: node', level, msg, self.monitor.settings.hardware_id,
                           diagnostic_strings(values))
 
     # ---------------------------------------------------------------- parameters

@@ -33,8 +33,8 @@ class Outputs:
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
         self._pubs = {}
         for topic, msgtype in names.items():
-            self._pubs[topic] = node.create_publisher(message_class(msgtype), topic, qos_for_topic(topic),
-                                                      event_callbacks=quiet)
+            self._pubs[topic] = node.create_publisher(message_class(msgtype), topics.ros_name(topic),
+                                                      qos_for_topic(topic), event_callbacks=quiet)
 
     def publish_plain(self, item, clock_ns: int):
         """Publish one plain message; returns the rclpy message (for feeding the monitor).

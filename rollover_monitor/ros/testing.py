@@ -125,7 +125,8 @@ class Harness:
     """
 
     def __init__(self, context: Context, params: dict | None = None, sim_time: bool = False,
-                 record=tuple(topics.OUTPUT_TOPICS), node_factory=None, executor_factory=None):
+                 record=tuple(topics.OUTPUT_TOPICS), node_factory=None, executor_factory=None,
+                 namespace: str | None = None, executor=None):
         from rollover_monitor.ros.node import RolloverMonitorNode
         self.context = context
         params = dict(params or {})
@@ -136,22 +137,28 @@ class Harness:
             params['use_sim_time'] = True
         overrides = [Parameter(k, value=v) for k, v in params.items()]
         factory = node_factory or RolloverMonitorNode
-        self.node = factory(context=context, parameter_overrides=overrides)
+        extra = {'namespace': namespace} if namespace else {}
+        self.node = factory(context=context, parameter_overrides=overrides, **extra)
         self.probe = rclpy.create_node(unique('probe'), context=context)
-        self.executor = (executor_factory or SingleThreadedExecutor)(context=context)
+        self._own_executor = executor is None
+        self.executor = executor or (executor_factory or SingleThreadedExecutor)(context=context)
         self.executor.add_node(self.node)
         self.executor.add_node(self.probe)
+        ns = '/' + namespace.strip('/') if namespace else ''
+
+        def name(topic):                  # the node's topics live in its namespace; /diagnostics does not
+            return topic if topic == topics.DIAGNOSTICS else ns + topic
         self.received = collections.defaultdict(list)
         self.sim_ns = 0
         self._subs = []
         for topic in record:
             cls = message_class({**topics.INPUT_TOPICS, **topics.OUTPUT_TOPICS}[topic])
             self._subs.append(self.probe.create_subscription(
-                cls, topic, lambda msg, t=topic: self.received[t].append(Rx(time.monotonic(), self.sim_ns, msg)),
+                cls, name(topic), lambda msg, t=topic: self.received[t].append(Rx(time.monotonic(), self.sim_ns, msg)),
                 qos_for_topic(topic)))
         self._pubs = {}
         for topic, msgtype in topics.INPUT_TOPICS.items():
-            self._pubs[topic] = self.probe.create_publisher(message_class(msgtype), topic, qos_for_topic(topic))
+            self._pubs[topic] = self.probe.create_publisher(message_class(msgtype), name(topic), qos_for_topic(topic))
         self.clock_pub = None
         if sim_time:
             from rclpy.qos import QoSProfile
@@ -271,7 +278,8 @@ class Harness:
         self.executor.remove_node(self.node)
         self.node.destroy_node()
         self.probe.destroy_node()
-        self.executor.shutdown()
+        if self._own_executor:
+            self.executor.shutdown()
         if getattr(self, '_tmp', None) is not None:
             self._tmp.cleanup()
 
