@@ -381,20 +381,21 @@ class Monitor:
             absent = self._absent(name, now_ns)
             rate_low = (st.rate_hz is not None and self.expected_hz[name] > 0
                         and st.rate_hz < pol.min_rate_fraction * self.expected_hz[name])
+            warn = []
+            if worst_off > pol.stamp_offset_warn_s * 1e9:
+                warn.append(f'stamps up to {worst_off * 1e-9:.3f} s off the clock (bound {pol.stamp_offset_warn_s:g} s)')
+            if new_loss and new_loss > pol.max_loss_fraction * (new_loss + new_received):
+                warn.append(f'{new_loss} messages lost since the last report')
+            if rate_low:
+                warn.append(f'rate {st.rate_hz:.1f} Hz below {pol.min_rate_fraction:g} x the expected '
+                            f'{self.expected_hz[name]:g} Hz')
+            if new_rejects:
+                warn.append(f'{new_rejects} samples rejected since the last report')
             if absent:
                 # A silent input is an ERROR (WARN when optional); STALE is the aggregator's word.
-                level = DIAG_ERROR if self.required[name] else DIAG_WARN
-                msg = absent
-            elif worst_off > pol.stamp_offset_warn_s * 1e9:
-                level, msg = DIAG_WARN, (f'stamps up to {worst_off * 1e-9:.3f} s off the clock '
-                                         f'(bound {pol.stamp_offset_warn_s:g} s)')
-            elif new_loss and new_loss > pol.max_loss_fraction * (new_loss + new_received):
-                level, msg = DIAG_WARN, f'{new_loss} messages lost since the last report'
-            elif rate_low:
-                level, msg = DIAG_WARN, (f'rate {st.rate_hz:.1f} Hz below {pol.min_rate_fraction:g} x '
-                                         f'the expected {self.expected_hz[name]:g} Hz')
-            elif new_rejects:
-                level, msg = DIAG_WARN, f'{new_rejects} samples rejected since the last report'
+                level, msg = (DIAG_ERROR if self.required[name] else DIAG_WARN), '; '.join([absent, *warn])
+            elif warn:
+                level, msg = DIAG_WARN, '; '.join(warn)
             else:
                 level, msg = DIAG_OK, 'ok'
             out.append(Diagnostic(f'{node}: {labels[name]}', level, msg, hw, diagnostic_strings(values)))

@@ -182,3 +182,18 @@ def test_stamp_gaps_count_missed_messages_and_warn_past_the_bound():
     assert diag.level == DIAG_WARN and 'lost' in diag.message
     c = m.counts()['imu']
     assert c['received'] == c['processed'] + c['rejected'] and c['lost'] == 3
+
+
+def test_an_imu_below_its_expected_rate_is_warn_like_frequency_status():
+    m = make(**{'inputs.imu_rate_hz': 200.0, 'inputs.imu_timeout_s': 0.2})
+    d = Drive(m).run(1.0)
+    for _ in range(3):                                 # 2 s at 40 Hz: a fifth of the expected 200 Hz
+        for i in range(40):
+            d.clock += 25 * MS
+            m.update_imu(imu(d.clock), arrival_ns=d.clock)
+            if i % 2 == 0:
+                m.update_measurement(ScalarMeasurement(d.clock, 'wheel_speed', 0.0), arrival_ns=d.clock)
+        diag = {x.name: x for x in m.diagnostics(d.clock)}['rollover_monitor: imu']
+    assert float(diag.values['rate_hz']) == 40.0 and diag.values['expected_rate_hz'] == '200'
+    assert diag.level == DIAG_WARN and 'rate' in diag.message
+    assert m.last.level == Level.OK                    # a slow IMU is a warning, not a fault

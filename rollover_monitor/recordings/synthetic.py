@@ -67,6 +67,34 @@ def tip_messages(duration_s=10.0, imu_rate=100.0, t0_ns=T0_NS, profile=roll_prof
     return out
 
 
+def turn_messages(duration_s=60.0, speed=4.5, yaw_rate=0.3, slip_every_s=10.0, slip_s=2.0, slip_speed=6.0,
+                  imu_rate=200.0, t0_ns=T0_NS, seed=1):
+    """Benign driving on flat ground: a steady turn at `speed` (m/s) and `yaw_rate` (rad/s,
+    direction reversed every 15 s), IMU with white noise (gyro 0.004 rad/s, accelerometer
+    0.05 m/s^2) and the centripetal push v·r on y; the wheel speed (20 Hz, noise 0.03 m/s) reads
+    `slip_speed` for `slip_s` every `slip_every_s` (wheel slip in the turn), the ground truth
+    being `speed`. Header stamps = receive times. (topic, msgtype, log_ns, fields), in time order."""
+    import random
+    rnd = random.Random(seed)
+    out = []
+    dt = int(round(1e9 / imu_rate))
+    for i in range(int(round(duration_s * imu_rate))):
+        s = t0_ns + i * dt
+        t = i / imu_rate
+        r = yaw_rate if int(t // 15.0) % 2 == 0 else -yaw_rate
+        gyro = (rnd.gauss(0, 0.004), rnd.gauss(0, 0.004), r + rnd.gauss(0, 0.004))
+        accel = (rnd.gauss(0, 0.05), speed * r + rnd.gauss(0, 0.05), G + rnd.gauss(0, 0.05))
+        out.append((topics.IMU, topics.INPUT_TOPICS[topics.IMU], s, imu_fields(s, gyro, accel)))
+    for i in range(int(duration_s * 20)):
+        s = t0_ns + i * 50_000_000 + 7_000_000
+        t = (s - t0_ns) * 1e-9
+        slipping = slip_every_s > 0 and (t % slip_every_s) >= slip_every_s - slip_s
+        v = (slip_speed if slipping else speed) + rnd.gauss(0, 0.03)
+        out.append((topics.CAN_WHEEL_SPEED, topics.INPUT_TOPICS[topics.CAN_WHEEL_SPEED], s, speed_fields(s, v)))
+    out.sort(key=lambda m: m[2])
+    return out
+
+
 def write_bag(path, messages, storage='mcap', ts=None, extra_types=None):
     """Write (topic, msgtype, log_ns, fields-or-bytes) messages; returns the path.
 
