@@ -119,9 +119,19 @@ DANGER_FAULT_OK = [(1500, 0.82, 0.0, 'good', 'good', None, None, 0, False),
                    (2500, 0.0, 0.0, 'good', 'good', None, None, 0, False)]
 
 
+# every risk level on the way up and down (CAUTION at 31.5 deg, WARNING at 41 deg of roll)
+UP_AND_DOWN = [(1500, 0.0, 0.0, 'good', 'good', None, None, 0, False),
+               (1500, 0.55, 0.0, 'good', 'good', None, None, 0, False),
+               (1500, 0.72, 0.0, 'good', 'good', None, None, 0, True),
+               (1500, 0.82, 0.0, 'good', 'ground', None, None, 2, False),
+               (1500, 0.72, 0.0, 'one_repeat', 'good', None, None, 0, False),
+               (1500, 0.0, 0.0, 'good', 'good', None, None, 0, False)]
+
+
 @settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(segments)
 @example(DANGER_FAULT_OK)
+@example(UP_AND_DOWN)
 def test_monitor_invariants_hold_for_any_input(segs):
     m = Monitor(TRACTOR, build_settings(defaults()))
     oracle = Oracle()

@@ -189,7 +189,9 @@ def test_node_on_sim_time_follows_the_player(tmp_path):
         imu = node.monitor.counts()['imu']
         assert imu['received'] >= 500                                    # at least half arrives even when loaded
         assert imu['processed'] >= 0.95 * imu['received'], imu            # and what arrives is fused
-        assert imu['received'] + imu['missed'] >= 990, imu               # every drop inside the run is counted
+        # every drop between two received messages is counted from the stamp gaps (drops before the
+        # first or after the last received one cannot be seen that way)
+        assert imu['received'] + imu['missed'] >= 950, imu
         ex.shutdown()
         for n in (node, probe):
             n.destroy_node()
