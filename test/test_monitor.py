@@ -2,7 +2,7 @@
 import math
 
 from rollover_monitor.estimation.samples import ImuSample, ScalarMeasurement
-from rollover_monitor.monitor import DIAG_ERROR, DIAG_OK, DIAG_WARN, Monitor
+from rollover_monitor.monitor import DIAG_ERROR, DIAG_WARN, Monitor
 from rollover_monitor.paths import default_tractor_file
 from rollover_monitor.risk.levels import Level
 from rollover_monitor.settings import build_settings, defaults

@@ -8,7 +8,7 @@ non-integer) and any values (NaN, inf, saturated, covariances of every kind), ke
 * a level falls only by its own rules: held at least ``min_hold_s`` on the monitor clock, and
   with the figures clear of the falling level's thresholds by the hysteresis band; leaving
   SENSOR_FAULT never goes below the level in force before the fault;
-* every input is counted: received = processed + rejected.
+* every input is counted: sent = processed + rejected + lost (received = processed + rejected).
 
 The thresholds below are the defaults of config/monitor.yaml, written out here.
 """
@@ -136,6 +136,7 @@ def test_monitor_invariants_hold_for_any_input(segs):
     m = Monitor(TRACTOR, build_settings(defaults()))
     oracle = Oracle()
     clock, last_stamp = T0, T0
+    sent = {'imu': 0, 'speed': 0, 'slope': 0}          # messages a sender put out (delivered or lost)
     for dt, sub in expand(segs):
         clock += int(dt)
         for ev in sub:
@@ -150,6 +151,7 @@ def test_monitor_invariants_hold_for_any_input(segs):
                 elif sk == 'saturated':
                     gyro[2] = 40.0
                 out = m.update_imu(ImuSample(stamp, gyro, accel, gcov, acov), arrival_ns=clock)
+                sent['imu'] += 1
                 finite = all(math.isfinite(x) for x in gyro + accel)
                 unsaturated = finite and max(abs(x) for x in gyro) < 35.0
                 if unsaturated and Oracle.plausible(stamp, clock):
@@ -162,12 +164,14 @@ def test_monitor_invariants_hold_for_any_input(segs):
                 stamp = clock + 10**12 if mode == 'ahead' else clock
                 quantity = 'ground_speed' if mode == 'ground' else 'wheel_speed'
                 out = m.update_measurement(ScalarMeasurement(stamp, quantity, v), arrival_ns=clock)
+                sent['speed'] += 1
                 if math.isfinite(v) and Oracle.plausible(stamp, clock):
                     oracle.speed_ok_at = clock
             elif kind == 'tick':
                 out = m.tick(clock)
             else:
-                m.message_lost(ev[1], ev[2])
+                m.message_lost(ev[1], ev[2])          # the transport lost these: never delivered
+                sent[ev[1]] += ev[2]
                 continue
             oracle.check(out, out.clock_ns)
             assert out.clock_ns == clock
@@ -175,6 +179,7 @@ def test_monitor_invariants_hold_for_any_input(segs):
     m.diagnostics(clock)
     for name, c in m.counts().items():
         assert c['received'] == c['processed'] + c['rejected'], name
+        assert sent[name] == c['processed'] + c['rejected'] + c['lost'], name
 
 
 SEEN = {}

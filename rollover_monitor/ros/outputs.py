@@ -11,7 +11,7 @@ import time
 
 from rclpy.event_handler import PublisherEventCallbacks
 
-from rollover_monitor import conversions, topics
+from rollover_monitor import topics
 from rollover_monitor.ros.messages import message_class, qos_for_topic, to_message
 
 
