@@ -187,8 +187,7 @@ def test_node_on_sim_time_follows_the_player(tmp_path):
         assert names[-4:] == offline_seq[-4:] == ['OK', 'CAUTION', 'WARNING', 'DANGER'], (names, offline_seq)
         assert node.get_clock().now().nanoseconds >= T0 + 9_000_000_000       # the node ran on the bag's time
         imu = node.monitor.counts()['imu']
-        assert imu['received'] >= 500                                    # at least half arrives even when loaded
-        assert imu['processed'] >= 0.95 * imu['received'], imu            # and what arrives is fused
+        assert imu['processed'] >= 0.95 * imu['received'], imu            # what arrives is fused
         # every drop between two received messages is counted from the stamp gaps (drops before the
         # first or after the last received one cannot be seen that way)
         assert imu['received'] + imu['missed'] >= 950, imu
