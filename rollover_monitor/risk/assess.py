@@ -65,9 +65,6 @@ class RiskAssessor:
         self.levels = LevelMachine(thresholds or Thresholds())
         self.advice = advice or SpeedAdvice()
 
-    def reset(self) -> None:
-        self.levels.reset()
-
     def assess(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
                fault: bool = False, fault_reason: str = '', pitch: float = 0.0, pitch_rate: float = 0.0,
                long_accel: float = 0.0) -> RiskFigures:

@@ -11,7 +11,7 @@ import time
 
 from rclpy.event_handler import PublisherEventCallbacks
 
-from rollover_monitor import conversions, topics
+from rollover_monitor import topics
 from rollover_monitor.ros.messages import message_class, qos_for_topic, to_message
 
 
@@ -33,27 +33,19 @@ class Outputs:
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
         self._pubs = {}
         for topic, msgtype in names.items():
-            self._pubs[topic] = node.create_publisher(message_class(msgtype), topic, qos_for_topic(topic),
-                                                      event_callbacks=quiet)
+            self._pubs[topic] = node.create_publisher(message_class(msgtype), topics.ros_name(topic),
+                                                      qos_for_topic(topic), event_callbacks=quiet)
 
-    def publish_plain(self, item):
-        """Publish one plain message; returns the rclpy message (for feeding the monitor)."""
-        topic, msgtype, stamp_ns, fields = item
+    def publish_plain(self, item, clock_ns: int):
+        """Publish one plain message; returns the rclpy message (for feeding the monitor).
+        `clock_ns`: the node clock now, the black box's time key."""
+        topic, msgtype, _stamp_ns, fields = item
         msg = to_message(msgtype, fields)
         self._pubs[topic].publish(msg)
         self.published += 1
         if self.blackbox is not None:
-            self.blackbox.add(topic, msgtype, stamp_ns, msg)
+            self.blackbox.add(topic, msgtype, clock_ns, msg)
         return msg
-
-    def publish_output(self, out, status_diag):
-        """The typed outputs of one MonitorOutput plus /rollover/status."""
-        for item in conversions.output_messages(out):
-            self.publish_plain(item)
-        self.publish_plain(conversions.status_message(status_diag, out.stamp_ns))
-
-    def publish_diagnostics(self, diags, stamp_ns):
-        self.publish_plain(conversions.diagnostics_message(diags, stamp_ns))
 
 
 def guarded(name: str):

@@ -30,10 +30,29 @@ _ids = itertools.count()
 Rx = collections.namedtuple('Rx', 'mono sim_ns msg')
 
 
+_domain = {}
+
+
 def test_domain_id() -> int:
-    """ROLLOVER_TEST_DOMAIN_ID if set, else 120 + pid % 100 (valid DDS domains are 0..232)."""
+    """ROLLOVER_TEST_DOMAIN_ID if set, else a domain reserved for this process's lifetime by
+    ``domain_coordinator`` (ros-jazzy-domain-coordinator: it holds a local port per domain, so
+    test processes running in parallel on one machine never share a domain)."""
     env = os.environ.get('ROLLOVER_TEST_DOMAIN_ID')
-    return int(env) if env else 120 + os.getpid() % 100
+    if env:
+        return int(env)
+    if 'id' not in _domain:
+        import contextlib
+
+        import domain_coordinator
+        start = os.getpid()
+
+        def selector(state=[start]):      # noqa: B006 - a counter kept between calls
+            state[0] += 1
+            return state[0] % 100 + 1
+        stack = contextlib.ExitStack()
+        _domain['id'] = stack.enter_context(domain_coordinator.domain_id(selector))
+        _domain['stack'] = stack            # released when the process ends
+    return _domain['id']
 
 
 test_domain_id.__test__ = False  # not a pytest test
@@ -57,19 +76,21 @@ def imu_fields(stamp_ns: int, roll: float, roll_rate: float = 0.0, speed: float 
 
     Steady turn at constant roll and pitch (θ = 0): the Euler kinematics need q = r·tanφ.
     Specific force (REP-145, the estimator's model): f = (0, g·sinφ + v·r, g·cosφ − v·q).
-    Covariance element 0 = −1: not provided.
+    Covariances as a real IMU driver publishes them (sensor_msgs/Imu, REP-145): all zeros
+    ("unknown": the monitor uses its configured noise) for the rates and the accelerations,
+    element 0 = −1 ("not provided") only for the orientation, which this IMU does not estimate.
     """
     p = roll_rate
     r = yaw_rate
     q = r * math.tan(roll)
     fy = G * math.sin(roll) + speed * r
     fz = G * math.cos(roll) - speed * q
-    not_given = [-1.0] + [0.0] * 8
+    not_given, unknown = [-1.0] + [0.0] * 8, [0.0] * 9
     return {'header': conversions.header(stamp_ns, frame_id),
             'orientation': {'x': 0.0, 'y': 0.0, 'z': 0.0, 'w': 1.0},
             'orientation_covariance': not_given,
-            'angular_velocity': {'x': p, 'y': q, 'z': r}, 'angular_velocity_covariance': not_given,
-            'linear_acceleration': {'x': 0.0, 'y': fy, 'z': fz}, 'linear_acceleration_covariance': not_given}
+            'angular_velocity': {'x': p, 'y': q, 'z': r}, 'angular_velocity_covariance': unknown,
+            'linear_acceleration': {'x': 0.0, 'y': fy, 'z': fz}, 'linear_acceleration_covariance': unknown}
 
 
 def imu_message(stamp_ns: int, roll: float, **kwargs):
@@ -104,7 +125,8 @@ class Harness:
     """
 
     def __init__(self, context: Context, params: dict | None = None, sim_time: bool = False,
-                 record=tuple(topics.OUTPUT_TOPICS), node_factory=None, executor_factory=None):
+                 record=tuple(topics.OUTPUT_TOPICS), node_factory=None, executor_factory=None,
+                 namespace: str | None = None, executor=None):
         from rollover_monitor.ros.node import RolloverMonitorNode
         self.context = context
         params = dict(params or {})
@@ -115,22 +137,28 @@ class Harness:
             params['use_sim_time'] = True
         overrides = [Parameter(k, value=v) for k, v in params.items()]
         factory = node_factory or RolloverMonitorNode
-        self.node = factory(context=context, parameter_overrides=overrides)
+        extra = {'namespace': namespace} if namespace else {}
+        self.node = factory(context=context, parameter_overrides=overrides, **extra)
         self.probe = rclpy.create_node(unique('probe'), context=context)
-        self.executor = (executor_factory or SingleThreadedExecutor)(context=context)
+        self._own_executor = executor is None
+        self.executor = executor or (executor_factory or SingleThreadedExecutor)(context=context)
         self.executor.add_node(self.node)
         self.executor.add_node(self.probe)
+        ns = '/' + namespace.strip('/') if namespace else ''
+
+        def name(topic):                  # the node's topics live in its namespace; /diagnostics does not
+            return topic if topic == topics.DIAGNOSTICS else ns + topic
         self.received = collections.defaultdict(list)
         self.sim_ns = 0
         self._subs = []
         for topic in record:
             cls = message_class({**topics.INPUT_TOPICS, **topics.OUTPUT_TOPICS}[topic])
             self._subs.append(self.probe.create_subscription(
-                cls, topic, lambda msg, t=topic: self.received[t].append(Rx(time.monotonic(), self.sim_ns, msg)),
+                cls, name(topic), lambda msg, t=topic: self.received[t].append(Rx(time.monotonic(), self.sim_ns, msg)),
                 qos_for_topic(topic)))
         self._pubs = {}
         for topic, msgtype in topics.INPUT_TOPICS.items():
-            self._pubs[topic] = self.probe.create_publisher(message_class(msgtype), topic, qos_for_topic(topic))
+            self._pubs[topic] = self.probe.create_publisher(message_class(msgtype), name(topic), qos_for_topic(topic))
         self.clock_pub = None
         if sim_time:
             from rclpy.qos import QoSProfile
@@ -250,7 +278,8 @@ class Harness:
         self.executor.remove_node(self.node)
         self.node.destroy_node()
         self.probe.destroy_node()
-        self.executor.shutdown()
+        if self._own_executor:
+            self.executor.shutdown()
         if getattr(self, '_tmp', None) is not None:
             self._tmp.cleanup()
 
