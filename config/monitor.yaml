@@ -63,6 +63,15 @@ rollover_monitor:
       turn_reserve_deg: 12.0
       # request a stop on SENSOR FAULT [read-only]
       stop_on_fault: true
+    prediction:
+      # predict the time to the point of no return (risk/predict.py) [read-only]
+      enabled: true
+      # look-ahead of the prediction (s) [0.2 .. 10] [read-only]
+      horizon_s: 3.0
+      # braking the point of no return assumes (m/s^2) [0.1 .. 10] [read-only]
+      brake_decel: 2.4516625
+      # tilt kept from the model tipping angle for model error (deg) [0 .. 30] [read-only]
+      axis_margin_deg: 5.0
     filter:
       # IMU mount roll, pitch, yaw in the base frame (rad, URDF order) [read-only]
       mount_rpy: [0.0, 0.0, 0.0]

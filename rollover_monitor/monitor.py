@@ -68,7 +68,7 @@ class Monitor:
         self.tractor = tractor
         self.settings = settings
         self.filter = RollFilter(settings.filter)
-        self.risk = RiskAssessor(tractor, settings.thresholds, settings.advice)
+        self.risk = RiskAssessor(tractor, settings.thresholds, settings.advice, prediction=settings.prediction)
         self.inputs = {name: _InputState() for name in INPUTS}
         self.timeouts = {'imu': settings.inputs.imu_timeout_s, 'speed': settings.inputs.speed_timeout_s,
                          'slope': settings.inputs.slope_timeout_s}

@@ -18,6 +18,7 @@ from rollover_monitor.errors import RolloverMonitorError
 from rollover_monitor.estimation.config import FilterConfig
 from rollover_monitor.risk.assess import SpeedAdvice
 from rollover_monitor.risk.levels import Thresholds
+from rollover_monitor.risk.predict import PredictionSettings
 
 NODE_NAME = 'rollover_monitor'
 
@@ -51,6 +52,7 @@ class InputPolicy:
 
 _T, _A, _I = Thresholds(), SpeedAdvice(), InputPolicy()
 _F = FilterConfig()
+_P = PredictionSettings()
 
 PARAMS: list[Param] = [
     Param('tractor_file', '', 'tractor description YAML (empty: the bundled thesis tractor)'),
@@ -84,6 +86,11 @@ PARAMS: list[Param] = [
     Param('advice.turn_reserve_deg', _A.turn_reserve_deg,
           'tilt reserve kept when limiting speed in a turn (deg)', 0.0, 45.0, False),
     Param('advice.stop_on_fault', _A.stop_on_fault, 'request a stop on SENSOR FAULT', read_only=True),
+    Param('prediction.enabled', _P.enabled, 'predict the time to the point of no return (risk/predict.py)'),
+    Param('prediction.horizon_s', _P.horizon_s, 'look-ahead of the prediction (s)', 0.2, 10.0),
+    Param('prediction.brake_decel', _P.brake_decel, 'braking the point of no return assumes (m/s^2)', 0.1, 10.0),
+    Param('prediction.axis_margin_deg', _P.axis_margin_deg,
+          'tilt kept from the model tipping angle for model error (deg)', 0.0, 30.0),
     Param('filter.mount_rpy', list(_F.mount_rpy), 'IMU mount roll, pitch, yaw in the base frame (rad, URDF order)'),
     Param('filter.gate_probability', _F.gate_probability, 'chi-square quantile of the innovation gate (1 disables)',
           0.5, 1.0),
@@ -181,6 +188,7 @@ class MonitorSettings:
     advice: SpeedAdvice
     inputs: InputPolicy
     hardware_id: str = 'tractor'
+    prediction: PredictionSettings = PredictionSettings()
 
 
 def _pick(cls, values, prefix):
@@ -204,4 +212,5 @@ def build_settings(values: dict) -> MonitorSettings:
         raise SettingsError(f'filter.{name}' if name else 'thresholds', str(exc)) from None
     return MonitorSettings(filter=filt, thresholds=th, advice=_pick(SpeedAdvice, values, 'advice.'),
                            inputs=_pick(InputPolicy, values, 'inputs.'),
-                           hardware_id=str(values.get('hardware_id', 'tractor')))
+                           hardware_id=str(values.get('hardware_id', 'tractor')),
+                           prediction=_pick(PredictionSettings, values, 'prediction.'))

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 from rollover_monitor.physics.model import RolloverModel
 from rollover_monitor.risk.levels import Level, LevelMachine, Thresholds
+from rollover_monitor.risk.predict import PredictionSettings, Predictor, TipAxis
 from rollover_monitor.risk.rops_table import RopsEnergyTable
 from rollover_monitor.risk.stability import G, TipGeometry, effective_tilt
 from rollover_monitor.standards.oecd_code6 import rops_rating
@@ -38,13 +39,16 @@ class RiskFigures:
     recommended_max_speed: float
     stop_request: bool
     reasons: list = field(default_factory=list)
+    time_to_pnr_s: float = math.inf     # predicted time to the point of no return (risk/predict.py)
+    safe_speed_factor: float = 1.0      # share of the present speed that avoids it
+    ltr: float = math.nan               # quasi-static lateral load transfer ratio
 
 
 class RiskAssessor:
     """Turns an estimate (roll, roll rate, speed, yaw rate) into risk figures and a level."""
 
     def __init__(self, tractor, thresholds: Thresholds | None = None, advice: SpeedAdvice | None = None,
-                 model: RolloverModel | None = None):
+                 model: RolloverModel | None = None, prediction: PredictionSettings | None = None):
         self.tractor = tractor
         self.geo = TipGeometry(tractor)
         self.model = model or RolloverModel.preset(tractor, 'mixed')
@@ -52,9 +56,11 @@ class RiskAssessor:
         self.rating = rops_rating(tractor)
         self.levels = LevelMachine(thresholds or Thresholds())
         self.advice = advice or SpeedAdvice()
+        self.predictor = Predictor(TipAxis.from_tractor(tractor), prediction)
 
     def reset(self) -> None:
         self.levels.reset()
+        self.predictor.reset()
 
     def assess(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
                fault: bool = False, fault_reason: str = '') -> RiskFigures:
@@ -75,11 +81,20 @@ class RiskAssessor:
         slope = RopsEnergyTable.slope_of(roll, self.geo.tip_angle)
         e_rops, continuous = self.table.lookup(slope, max(kinetic - barrier, 0.0))
         ratio = e_rops / self.rating
-        level = self.levels.update(stamp_ns, math.degrees(margin), ttr, energy_margin, ratio, False)
+        pred = self.predictor.update(stamp_ns, roll, roll_rate, speed, yaw_rate)
+        # The predicted time to the point of no return meets the time-to-rollover thresholds.
+        level = self.levels.update(stamp_ns, math.degrees(margin), min(ttr, pred.time_to_pnr_s), energy_margin,
+                                   ratio, False)
         reasons = self._reasons(math.degrees(margin), ttr, energy_margin, ratio)
+        if pred.time_to_pnr_s <= self.levels.th.caution_ttr_s:
+            reasons.append(f'point of no return in {pred.time_to_pnr_s:.2f} s '
+                           f'(slow to {pred.safe_speed_factor:.0%} of the speed to avoid it)')
         vmax, stop = self._speed(level, roll, sign, yaw_rate)
+        if pred.time_to_pnr_s <= self.levels.th.caution_ttr_s and not stop:
+            vmax = min(vmax, pred.safe_speed_factor * max(speed, 0.0))
         return RiskFigures(stamp_ns, 'right' if sign > 0 else 'left', math.degrees(tilt), math.degrees(margin),
-                           energy_margin, ttr, e_rops, ratio, continuous, level, vmax, stop, reasons)
+                           energy_margin, ttr, e_rops, ratio, continuous, level, vmax, stop, reasons,
+                           pred.time_to_pnr_s, pred.safe_speed_factor, pred.ltr)
 
     def _reasons(self, margin_deg, ttr, energy_margin, ratio):
         th = self.levels.th

@@ -1,0 +1,214 @@
+"""Predictive risk: the time left before the point of no return (PNR) under the current commands,
+and how much slowing or steering still avoids it. Pure: plain floats in, a dataclass out.
+
+The model looks ``horizon_s`` ahead from the fused state and what the machine is doing:
+
+* speed v, with its trend (the commanded acceleration, held);
+* yaw rate r and its trend (a turn that tightens), the trend held for at most ``trend_hold_s``,
+  |r| bounded by the tightest turn the machine can steer (``max_curvature`` times v);
+* the slope under the machine and its trend along the path: the slow part of the roll angle
+  (roll low-passed over ``slope_tau_s``) and its rate, which is the side slope's change per metre
+  times the speed;
+* the roll rate beyond that trend (a wheel lifting, a wheel dropping) as rotational energy
+  about the tipping axis.
+
+At every step of the horizon (``step_s``) it asks: if the driver braked now at ``brake_decel``
+with the wheels going straight, would the machine stay on its wheels? Braking stops the travel
+onto steeper ground after v^2 / (2 a) metres and takes away the turn's push; the machine is
+lost when, anywhere along that braking, the tilt of the effective gravity (gravity plus the
+centrifugal push, quasi-static lateral load transfer) reaches the tipping angle less the axis
+margin, or when its roll energy towards the tip already exceeds the potential barrier left.
+The first such step is the PNR; ``time_to_pnr_s`` is the time to it (0: already past, inf:
+not within the horizon). ``safe_speed_factor`` is the largest share of today's speed (found
+by bisection) with which the horizon stays clear; ``max_yaw_rate`` the largest yaw rate the
+present tilt allows at today's speed.
+
+The tipping axis enters through a small interface, ``TipAxis``: the horizontal distance from the
+cm to the axis and the cm height above it (and the roll inertia about it). Built today from the
+planar section of the tractor file (wheel edge P1, Table 6.1); a 3D axis (a pivoting front axle,
+unequal tracks) plugs in by building the same three numbers from its section through the cm.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+G = 9.80665
+
+
+@dataclass(frozen=True)
+class PredictionSettings:
+    enabled: bool = True
+    horizon_s: float = 3.0
+    step_s: float = 0.1
+    brake_decel: float = 0.25 * G        # m/s^2, the braking the PNR assumes
+    straighten_s: float = 0.5            # time for the wheels to go straight when braking
+    axis_margin_deg: float = 5.0         # tilt kept from the model's tipping angle (model error)
+    slope_tau_s: float = 1.0             # low-pass of the roll angle that is taken as the slope
+    trend_tau_s: float = 0.5             # low-pass of the yaw-rate and speed trends
+    trend_hold_s: float = 1.5            # trends are extrapolated at most this long
+    max_curvature: float = 0.45          # 1/m, tightest turn the machine steers
+
+
+@dataclass(frozen=True)
+class TipAxis:
+    """The tipping axis as the prediction sees it: a section through the cm normal to the axis."""
+
+    half_width: float        # m, horizontal distance cm -> axis, upright on flat ground
+    cm_height: float         # m, cm height above the axis
+    mass: float              # kg
+    inertia: float           # kg m^2, roll inertia about the axis
+
+    @property
+    def tip_angle(self) -> float:
+        return math.atan2(self.half_width, self.cm_height)
+
+    @property
+    def arm(self) -> float:
+        return math.hypot(self.half_width, self.cm_height)
+
+    @classmethod
+    def from_tractor(cls, tractor) -> 'TipAxis':
+        """The planar section of the tractor file: axis through the lower wheel edge P1."""
+        d = tractor.cm - tractor.lower_wheel_edge
+        return cls(float(d[0]), float(d[1]), float(tractor.mass),
+                   float(tractor.inertia_about(tractor.lower_wheel_edge)))
+
+
+@dataclass
+class Prediction:
+    time_to_pnr_s: float         # inf when no PNR within the horizon; 0 when already past it
+    safe_speed_factor: float     # share of the present speed that keeps the horizon clear (1: no need)
+    max_yaw_rate: float          # rad/s, largest yaw rate the present tilt allows at this speed
+    ltr: float                   # quasi-static lateral load transfer ratio now (1: wheels lift)
+    peak_ltr: float              # largest quasi-static LTR along the horizon under current commands
+
+
+_NO_PREDICTION = Prediction(math.inf, 1.0, math.inf, 0.0, 0.0)
+
+
+class Predictor:
+    """Keeps the slow trends (slope, yaw rate, speed) and predicts the PNR at every update."""
+
+    def __init__(self, axis: TipAxis, settings: PredictionSettings | None = None):
+        self.axis = axis
+        self.s = settings or PredictionSettings()
+        self.reset()
+
+    def reset(self) -> None:
+        self._t = None
+        self._slope = self._slope_rate = 0.0
+        self._r = self._r_dot = 0.0
+        self._v = self._v_dot = 0.0
+
+    # ---------------------------------------------------------------- trends
+    def _track(self, stamp_ns: int, roll: float, yaw_rate: float, speed: float) -> None:
+        t = stamp_ns * 1e-9
+        if self._t is None or not 0.0 < t - self._t < 1.0:
+            self._t, self._slope, self._slope_rate = t, roll, 0.0
+            self._r, self._r_dot, self._v, self._v_dot = yaw_rate, 0.0, speed, 0.0
+            return
+        dt = t - self._t
+        self._t = t
+        a = dt / (self.s.slope_tau_s + dt)
+        slope = self._slope + a * (roll - self._slope)
+        self._slope_rate += a * ((slope - self._slope) / dt - self._slope_rate)
+        self._slope = slope
+        b = dt / (self.s.trend_tau_s + dt)
+        r = self._r + b * (yaw_rate - self._r)
+        self._r_dot += b * ((r - self._r) / dt - self._r_dot)
+        self._r = r
+        v = self._v + b * (speed - self._v)
+        self._v_dot += b * ((v - self._v) / dt - self._v_dot)
+        self._v = v
+
+    # ---------------------------------------------------------------- model
+    def _limit(self) -> float:
+        return self.axis.tip_angle - math.radians(self.s.axis_margin_deg)
+
+    @staticmethod
+    def _tilt(roll: float, push: float) -> float:
+        """|tilt of the effective gravity| (rad): gravity plus the lateral push v*r (m/s^2)."""
+        return abs(math.atan2(G * math.sin(roll) + push, G * math.cos(roll)))
+
+    def _lost(self, roll, slope_per_m, v, r, roll_rate_dyn) -> float:
+        """Worst tilt margin (rad, < 0: lost) along a braking from this state."""
+        s, lim = self.s, self._limit()
+        a = s.brake_decel
+        kappa = r / v if v > 0.3 else 0.0
+        t_stop = v / a
+        worst = math.inf
+        for u in (0.0, 0.25, 0.5, 1.0):
+            tau = u * t_stop
+            vu = v - a * tau
+            dist = v * tau - 0.5 * a * tau * tau
+            ku = kappa * max(0.0, 1.0 - tau / s.straighten_s)
+            worst = min(worst, lim - self._tilt(roll + slope_per_m * dist, vu * vu * ku))
+        if roll_rate_dyn != 0.0:
+            # roll energy towards the tip against the barrier left (pendulum about the axis)
+            tilt = self._tilt(roll, v * r)
+            side = 1.0 if G * math.sin(roll) + v * r >= 0 else -1.0
+            w = side * roll_rate_dyn
+            if w > 0:
+                ax = self.axis
+                kin = 0.5 * ax.inertia * w * w
+                gap = max(lim - tilt, 0.0)
+                barrier = ax.mass * G * ax.arm * (1.0 - math.cos(gap))
+                if kin >= barrier:
+                    worst = min(worst, -1e-3)
+        return worst
+
+    def _scan(self, roll, roll_rate, speed, yaw_rate, factor=1.0):
+        """(time to PNR, peak LTR) along the horizon with the speed scaled by ``factor``."""
+        s = self.s
+        v0 = max(speed, 0.0) * factor
+        slope_rate = self._slope_rate
+        slope_per_m = slope_rate / max(self._v, 0.3) if self._v > 0.3 else 0.0
+        dyn = roll_rate - slope_rate
+        kmax = s.max_curvature
+        lim_tan = math.tan(self.axis.tip_angle)
+        n = int(round(s.horizon_s / s.step_s))
+        prev_margin, prev_t = None, 0.0
+        peak = 0.0
+        slope0 = self._slope
+        body = roll - slope0          # roll beyond the slope (load transfer, a dropped wheel)
+        dist = 0.0
+        for k in range(n + 1):
+            tau = k * s.step_s
+            th = min(tau, s.trend_hold_s)
+            v = max(0.0, v0 + self._v_dot * factor * th)
+            r = yaw_rate + self._r_dot * th
+            if v > 0.3:
+                r = max(-kmax * v, min(kmax * v, r * factor if factor != 1.0 else r))
+            phi = slope0 + slope_per_m * dist + body
+            ltr = abs(G * math.sin(phi) + v * r) / (G * math.cos(phi) * lim_tan)
+            peak = max(peak, ltr)
+            margin = self._lost(phi, slope_per_m, v, r, dyn if k == 0 else 0.0)
+            if margin < 0:
+                if prev_margin is None:
+                    return 0.0, peak
+                return prev_t + s.step_s * prev_margin / (prev_margin - margin), peak
+            prev_margin, prev_t = margin, tau
+            dist += v * s.step_s
+        return math.inf, peak
+
+    def update(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float) -> Prediction:
+        if not self.s.enabled:
+            return _NO_PREDICTION
+        self._track(stamp_ns, roll, yaw_rate, speed)
+        ttp, peak = self._scan(roll, roll_rate, speed, yaw_rate)
+        ltr = abs(G * math.sin(roll) + speed * yaw_rate) / (G * math.cos(roll) * math.tan(self.axis.tip_angle))
+        factor = 1.0
+        if math.isfinite(ttp):
+            lo, hi = 0.0, 1.0
+            for _ in range(5):
+                mid = 0.5 * (lo + hi)
+                if math.isinf(self._scan(roll, roll_rate, speed, yaw_rate, mid)[0]):
+                    lo = mid
+                else:
+                    hi = mid
+            factor = lo
+        lim = self._limit()
+        room = G * math.cos(roll) * math.tan(lim) - abs(G * math.sin(roll))
+        max_r = max(room, 0.0) / speed if speed > 0.3 else math.inf
+        return Prediction(ttp, factor, max_r, ltr, peak)
