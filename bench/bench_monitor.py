@@ -30,6 +30,7 @@ from rollover_monitor.estimation.samples import ImuSample, ScalarMeasurement  # 
 from rollover_monitor.monitor import Monitor  # noqa: E402
 from rollover_monitor.paths import default_tractor_file  # noqa: E402
 from rollover_monitor.risk.assess import RiskAssessor  # noqa: E402
+from rollover_monitor.risk.predict import Predictor, TipAxis  # noqa: E402
 from rollover_monitor.settings import build_settings, defaults  # noqa: E402
 from rollover_monitor.tractor import load_tractor  # noqa: E402
 
@@ -106,6 +107,25 @@ def bench_risk(tractor, settings, ests):
     return t
 
 
+def bench_predict(tractor, settings, ests):
+    """Predictor.update alone: every call, and the calls that found a PNR within the horizon
+    (those also bisect the safe speed: the worst case)."""
+    pr = Predictor(TipAxis.from_tractor(tractor), settings.prediction)
+    t, t_pnr = [], []
+    pc = time.perf_counter_ns
+    for e in ests:
+        if not e.initialised:
+            continue
+        rate = e.roll_angle_rate if math.isfinite(e.roll_angle_rate) else e.roll_rate
+        a = pc()
+        p = pr.update(e.stamp_ns, e.roll, rate, e.speed, e.yaw_rate)
+        dt = pc() - a
+        t.append(dt)
+        if math.isfinite(p.time_to_pnr_s):
+            t_pnr.append(dt)
+    return t, t_pnr
+
+
 def bench_shell(mon, outs):
     """What the node adds per IMU update without DDS: plain outputs -> rclpy messages, + serialise."""
     try:
@@ -143,6 +163,7 @@ def main(argv=None) -> int:
     t_mon, t_speed, outs, mon = bench_monitor(tractor, settings, imu, speed)
     t_filt, ests = bench_filter(settings, imu, speed)
     t_risk = bench_risk(tractor, settings, ests)
+    t_pred, t_pred_pnr = bench_predict(tractor, settings, ests)
     t_build, t_ser = bench_shell(mon, outs)
 
     levels = {}
@@ -156,7 +177,9 @@ def main(argv=None) -> int:
     print('|---|---:|---:|---:|---:|---:|')
     rows = [('Monitor.update_imu (filter + risk + level)', t_mon),
             ('  RollFilter.update_imu (EKF predict + gyro/accel update)', t_filt),
-            ('  RiskAssessor.assess (margins, TTR, ROPS energy, level)', t_risk),
+            ('  RiskAssessor.assess (margins, TTR, ROPS energy, prediction, level)', t_risk),
+            ('    Predictor.update (point-of-no-return look-ahead, 3 s)', t_pred),
+            ('    Predictor.update with a PNR in the horizon (+ safe-speed bisection)', t_pred_pnr or [0]),
             ('Monitor.update_measurement (CAN speed)', t_speed)]
     if t_build is not None:
         rows += [('node shell: outputs -> 10 rclpy messages', t_build),

@@ -13,6 +13,16 @@ from rollover_monitor.commands.common import add_tractor_option, finite_float, o
 CACHE_VERSION = '1'
 
 
+def _core_fingerprint() -> str:
+    """Hash of the monitor core's source: a trace cached by older code is not reused."""
+    pkg = Path(__file__).resolve().parent.parent
+    h = hashlib.sha1()
+    for p in sorted([pkg / 'monitor.py', *(pkg / 'risk').glob('*.py'), *(pkg / 'estimation').glob('*.py'),
+                     pkg / 'evaluation' / 'trace.py']):
+        h.update(p.read_bytes())
+    return h.hexdigest()[:12]
+
+
 def register(sub) -> None:
     p = sub.add_parser(
         'evaluate', help='warning quality: the monitor and baseline alarms on labelled recordings (table + plot)',
@@ -83,7 +93,7 @@ def _trace(label, directory: Path, cache: Path, tractor, tractor_text: str, valu
     stat = [(p.name, p.stat().st_size, p.stat().st_mtime_ns) for p in sorted(bag.rglob('*')) if p.is_file()]
     if can.exists():
         stat.append((can.name, can.stat().st_size, can.stat().st_mtime_ns))
-    key = hashlib.sha1(repr((CACHE_VERSION, stat, sorted(values.items()), tractor_text)).encode()).hexdigest()[:16]
+    key = hashlib.sha1(repr((CACHE_VERSION, _core_fingerprint(), stat, sorted(values.items()), tractor_text)).encode()).hexdigest()[:16]
     path = cache / f'{label.name}.{key}.npz'
     if path.exists():
         return Trace.load(path)

@@ -9,8 +9,8 @@ The model looks ``horizon_s`` ahead from the fused state and what the machine is
 * the slope under the machine and its trend along the path: the slow part of the roll angle
   (roll low-passed over ``slope_tau_s``) and its rate, which is the side slope's change per metre
   times the speed;
-* the roll rate beyond that trend (a wheel lifting, a wheel dropping) as rotational energy
-  about the tipping axis.
+* the roll rate beyond that trend (a wheel climbing, lifting or dropping): it goes on for
+  ``roll_hold_s`` and, now, counts as rotational energy about the tipping axis.
 
 At every step of the horizon (``step_s``) it asks: if the driver braked now at ``brake_decel``
 with the wheels going straight, would the machine stay on its wheels? Braking stops the travel
@@ -40,14 +40,15 @@ G = 9.80665
 class PredictionSettings:
     enabled: bool = True
     horizon_s: float = 3.0
-    step_s: float = 0.1
+    step_s: float = 0.15
     brake_decel: float = 0.25 * G        # m/s^2, the braking the PNR assumes
     straighten_s: float = 0.5            # time for the wheels to go straight when braking
-    axis_margin_deg: float = 5.0         # tilt kept from the model's tipping angle (model error)
+    axis_margin_deg: float = 9.0         # tilt kept from the model's tipping angle (model error)
     slope_tau_s: float = 1.0             # low-pass of the roll angle that is taken as the slope
     trend_tau_s: float = 0.5             # low-pass of the yaw-rate and speed trends
     trend_hold_s: float = 1.5            # trends are extrapolated at most this long
     max_curvature: float = 0.45          # 1/m, tightest turn the machine steers
+    roll_hold_s: float = 0.3             # the roll rate beyond the slope trend goes on this long
 
 
 @dataclass(frozen=True)
@@ -85,6 +86,8 @@ class Prediction:
 
 
 _NO_PREDICTION = Prediction(math.inf, 1.0, math.inf, 0.0, 0.0)
+_BRAKE_SAMPLES = (0.0, 0.5, 1.0)      # points along a braking at which the tilt is checked
+_SPEED_BISECTIONS = 4
 
 
 class Predictor:
@@ -126,70 +129,72 @@ class Predictor:
     def _limit(self) -> float:
         return self.axis.tip_angle - math.radians(self.s.axis_margin_deg)
 
-    @staticmethod
-    def _tilt(roll: float, push: float) -> float:
-        """|tilt of the effective gravity| (rad): gravity plus the lateral push v*r (m/s^2)."""
-        return abs(math.atan2(G * math.sin(roll) + push, G * math.cos(roll)))
-
-    def _lost(self, roll, slope_per_m, v, r, roll_rate_dyn) -> float:
+    def _lost(self, roll, slope_per_m, v, r, roll_rate_dyn, lim) -> float:
         """Worst tilt margin (rad, < 0: lost) along a braking from this state."""
-        s, lim = self.s, self._limit()
+        s = self.s
         a = s.brake_decel
         kappa = r / v if v > 0.3 else 0.0
         t_stop = v / a
         worst = math.inf
-        for u in (0.0, 0.25, 0.5, 1.0):
+        for u in _BRAKE_SAMPLES:
             tau = u * t_stop
             vu = v - a * tau
-            dist = v * tau - 0.5 * a * tau * tau
+            phi = roll + slope_per_m * (v * tau - 0.5 * a * tau * tau)
             ku = kappa * max(0.0, 1.0 - tau / s.straighten_s)
-            worst = min(worst, lim - self._tilt(roll + slope_per_m * dist, vu * vu * ku))
+            tilt = abs(math.atan2(G * math.sin(phi) + vu * vu * ku, G * math.cos(phi)))
+            worst = min(worst, lim - tilt)
         if roll_rate_dyn != 0.0:
             # roll energy towards the tip against the barrier left (pendulum about the axis)
-            tilt = self._tilt(roll, v * r)
-            side = 1.0 if G * math.sin(roll) + v * r >= 0 else -1.0
-            w = side * roll_rate_dyn
+            lat = G * math.sin(roll) + v * r
+            tilt = abs(math.atan2(lat, G * math.cos(roll)))
+            w = roll_rate_dyn if lat >= 0 else -roll_rate_dyn
             if w > 0:
                 ax = self.axis
-                kin = 0.5 * ax.inertia * w * w
                 gap = max(lim - tilt, 0.0)
-                barrier = ax.mass * G * ax.arm * (1.0 - math.cos(gap))
-                if kin >= barrier:
+                if 0.5 * ax.inertia * w * w >= ax.mass * G * ax.arm * (1.0 - math.cos(gap)):
                     worst = min(worst, -1e-3)
         return worst
 
     def _scan(self, roll, roll_rate, speed, yaw_rate, factor=1.0):
         """(time to PNR, peak LTR) along the horizon with the speed scaled by ``factor``."""
         s = self.s
+        lim = self._limit()
         v0 = max(speed, 0.0) * factor
+        v_dot = self._v_dot * factor
+        r0 = yaw_rate * factor
+        r_dot = self._r_dot * factor
         slope_rate = self._slope_rate
-        slope_per_m = slope_rate / max(self._v, 0.3) if self._v > 0.3 else 0.0
+        slope_per_m = slope_rate / self._v if self._v > 0.3 else 0.0
         dyn = roll_rate - slope_rate
         kmax = s.max_curvature
         lim_tan = math.tan(self.axis.tip_angle)
-        n = int(round(s.horizon_s / s.step_s))
+        step, hold, roll_hold = s.step_s, s.trend_hold_s, s.roll_hold_s
+        n = int(round(s.horizon_s / step))
         prev_margin, prev_t = None, 0.0
         peak = 0.0
         slope0 = self._slope
         body = roll - slope0          # roll beyond the slope (load transfer, a dropped wheel)
         dist = 0.0
         for k in range(n + 1):
-            tau = k * s.step_s
-            th = min(tau, s.trend_hold_s)
-            v = max(0.0, v0 + self._v_dot * factor * th)
-            r = yaw_rate + self._r_dot * th
+            tau = k * step
+            th = tau if tau < hold else hold
+            v = v0 + v_dot * th
+            if v < 0.0:
+                v = 0.0
+            r = r0 + r_dot * th
             if v > 0.3:
-                r = max(-kmax * v, min(kmax * v, r * factor if factor != 1.0 else r))
-            phi = slope0 + slope_per_m * dist + body
+                r = max(-kmax * v, min(kmax * v, r))
+            phi = slope0 + slope_per_m * dist + body + dyn * (tau if tau < roll_hold else roll_hold)
             ltr = abs(G * math.sin(phi) + v * r) / (G * math.cos(phi) * lim_tan)
-            peak = max(peak, ltr)
-            margin = self._lost(phi, slope_per_m, v, r, dyn if k == 0 else 0.0)
+            if ltr > peak:
+                peak = ltr
+            margin = self._lost(phi, slope_per_m, v, r, dyn if k == 0 else 0.0, lim)
             if margin < 0:
                 if prev_margin is None:
                     return 0.0, peak
-                return prev_t + s.step_s * prev_margin / (prev_margin - margin), peak
+                return prev_t + step * prev_margin / (prev_margin - margin), peak
             prev_margin, prev_t = margin, tau
-            dist += v * s.step_s
+            dist += v * step
         return math.inf, peak
 
     def update(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float) -> Prediction:
@@ -201,7 +206,7 @@ class Predictor:
         factor = 1.0
         if math.isfinite(ttp):
             lo, hi = 0.0, 1.0
-            for _ in range(5):
+            for _ in range(_SPEED_BISECTIONS):
                 mid = 0.5 * (lo + hi)
                 if math.isinf(self._scan(roll, roll_rate, speed, yaw_rate, mid)[0]):
                     lo = mid

@@ -33,6 +33,7 @@ import catalogue  # noqa: E402
 import engine  # noqa: E402
 import pnr  # noqa: E402
 import record  # noqa: E402
+import world  # noqa: E402
 
 REPO = HERE.parent.parent
 FIELD = HERE.parent / 'mujoco_field'
@@ -41,7 +42,9 @@ ROLL_DEG = 60.0
 
 
 def spec_of(s: catalogue.Scenario) -> str:
-    text = repr((s.name, s.kind, s.seed, s.duration_s, s.terrain, s.hazard,
+    slope_world = () if s.terrain is None else (world.SMOOTH_PASSES, world.ROUGH_GAIN, world.GROUND_SOLREF, world.CELL,
+                                                engine.BRAKE_DECEL, engine.ROLLED_DEG, pnr.BISECTIONS)
+    text = repr((s.name, s.kind, s.seed, s.duration_s, s.terrain, s.hazard, *slope_world,
                  s.route().arrays()[0].round(3).tolist()))
     return hashlib.sha1(text.encode()).hexdigest()[:12]
 

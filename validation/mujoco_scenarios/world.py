@@ -1,7 +1,8 @@
 """The world of the scenario set: the field tractor of ``mujoco_field/vehicle.py`` on a side
 slope with features, instead of the hill.
 
-Terrain: a heightfield over x in [-20, 140] m, y in [-20, 20] m (0.25 m cells). The tractor
+Terrain: a heightfield (contacts a little softer than the engine's default, for the tyres' give;
+seeded roughness correlated over about a metre) over x in [-20, 140] m, y in [-20, 20] m (0.25 m cells). The tractor
 drives along +x near y = 0; the ground rises towards +y (left side up) by the side slope
 ``slope_deg(x)``, which may change along the way (a slope that steepens). Features:
 
@@ -38,6 +39,9 @@ NX = int(round((X_MAX - X_MIN) / CELL)) + 1
 NY = int(round(2 * Y_HALF / CELL)) + 1
 Z_BASE = 40.0          # heights are offset by this so the heightfield stays positive
 Z_MAX = 80.0
+SMOOTH_PASSES = 6
+ROUGH_GAIN = 3.0            # after the smoothing the spread is about half of ``roughness``
+GROUND_SOLREF = '0.05 1'    # softer than the default: the tyres' give, mixed with the wheels' contact
 
 
 @dataclass(frozen=True)
@@ -77,9 +81,10 @@ def grid(terrain: Terrain, seed: int) -> np.ndarray:
     z = terrain.height(x, y)
     rough = rng.normal(0.0, terrain.roughness, z.shape)
     k = np.array([0.25, 0.5, 0.25])
-    for axis in (0, 1):
-        rough = np.apply_along_axis(lambda r: np.convolve(r, k, mode='same'), axis, rough)
-    z = z + rough
+    for _ in range(SMOOTH_PASSES):          # correlated over about a metre, as a worked field
+        for axis in (0, 1):
+            rough = np.apply_along_axis(lambda r: np.convolve(r, k, mode='same'), axis, rough)
+    z = z + rough * ROUGH_GAIN
     for f in terrain.features:
         if f.kind in ('ditch', 'rut'):
             # near edge at f.y, extends away from the path centre by f.width
@@ -92,7 +97,7 @@ def grid(terrain: Terrain, seed: int) -> np.ndarray:
 def _feature_geoms(terrain: Terrain) -> str:
     out = []
     for k, f in enumerate(terrain.features):
-        fr = f'friction="{vehicle.FRICTION} 0.01 0.001" condim="6"'
+        fr = f'friction="{vehicle.FRICTION} 0.01 0.001" condim="6" solref="{GROUND_SOLREF}"'
         if f.kind == 'log':
             z0 = terrain.height(f.x0, f.y) + Z_BASE + f.r * 0.8
             z1 = terrain.height(f.x1, f.y) + Z_BASE + f.r * 0.8
@@ -116,7 +121,7 @@ def mjcf(terrain: Terrain) -> str:
                       f'<hfield name="terrain" nrow="{NY}" ncol="{NX}" size="{half_x} {Y_HALF} {Z_MAX} 1"/>', text)
     assert n == 1, 'vehicle.mjcf() has no terrain heightfield'
     cx = (X_MAX + X_MIN) / 2
-    text, n = re.subn(r'(<geom name="ground" type="hfield")', rf'\1 pos="{cx} 0 0"', text)
+    text, n = re.subn(r'(<geom name="ground" type="hfield")', rf'\1 pos="{cx} 0 0" solref="{GROUND_SOLREF}"', text)
     assert n == 1
     text = text.replace('<body name="chassis"', _feature_geoms(terrain) + '\n    <body name="chassis"', 1)
     return text

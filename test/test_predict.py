@@ -1,0 +1,87 @@
+"""The predictive risk: time to the point of no return against cases worked out by hand."""
+import math
+
+import pytest
+
+from rollover_monitor.paths import default_tractor_file
+from rollover_monitor.risk.predict import PredictionSettings, Predictor, TipAxis
+from rollover_monitor.tractor import load_tractor
+
+G = 9.80665
+# Thesis tractor, planar section: cm 0.688 m inward of and 0.600 m above the wheel edge P1.
+TIP_DEG = math.degrees(math.atan2(0.688, 0.600))        # 48.90 deg
+MARGIN_DEG = 5.0
+LIMIT_DEG = TIP_DEG - MARGIN_DEG
+
+
+@pytest.fixture
+def predictor():
+    axis = TipAxis.from_tractor(load_tractor(default_tractor_file()))
+    return Predictor(axis, PredictionSettings(axis_margin_deg=MARGIN_DEG))
+
+
+def feed(pred, seconds, roll_of_t, speed, yaw_of_t=lambda t: 0.0, rate_of_t=None, t0=0.0):
+    out = None
+    n = int(round(seconds * 200))
+    for k in range(n + 1):
+        t = t0 + k / 200.0
+        roll = roll_of_t(t)
+        rate = rate_of_t(t) if rate_of_t else 0.0
+        out = pred.update(int(round(t * 1e9)) + 10**18, roll, rate, speed, yaw_of_t(t))
+    return out
+
+
+def test_axis_from_the_tractor_file(predictor):
+    assert math.degrees(predictor.axis.tip_angle) == pytest.approx(TIP_DEG, abs=1e-9)
+
+
+def test_contour_on_a_steady_slope_has_no_point_of_no_return(predictor):
+    p = feed(predictor, 10.0, lambda t: math.radians(20.0), 3.0)
+    assert math.isinf(p.time_to_pnr_s)
+    assert p.safe_speed_factor == 1.0
+    # quasi-static LTR on a 20 deg slope, straight: tan(20) / tan(48.90)
+    assert p.ltr == pytest.approx(math.tan(math.radians(20)) / math.tan(math.radians(TIP_DEG)), rel=1e-6)
+
+
+def test_beyond_the_limit_it_is_already_past(predictor):
+    p = feed(predictor, 5.0, lambda t: math.radians(LIMIT_DEG + 1.0), 1.0)
+    assert p.time_to_pnr_s == 0.0
+
+
+def test_steepening_slope_time_to_pnr_by_hand(predictor):
+    # Roll grows 1 deg/s along the path at 2 m/s. Braking at 0.25 g from 2 m/s runs
+    # v^2 / (2 a) = 0.816 m, i.e. 0.408 s of the trend, i.e. 0.408 deg more slope before the stop.
+    # The last moment to brake: roll + 0.408 deg = limit.  From roll = 41 deg now:
+    c = 1.0
+    v = 2.0
+    a = 0.25 * G
+    extra = c * v / (2 * a)                                  # deg
+    expected = (LIMIT_DEG - 41.0 - extra) / c                # s
+    p = feed(predictor, 20.0, lambda t: math.radians(21.0 + c * t), v, rate_of_t=lambda t: math.radians(c))
+    assert p.time_to_pnr_s == pytest.approx(expected, abs=0.05)
+    assert 0.0 < p.safe_speed_factor < 1.0
+
+
+def test_turn_too_fast_on_a_slope(predictor):
+    # Steady left turn (pushing to the right, the downhill side) on a 15 deg slope: the effective
+    # gravity tilts atan2(g sin15 + v r, g cos15); above the limit the machine is past its PNR
+    # only if braking cannot take the push away in time: the push is there at the first instant.
+    roll = math.radians(15.0)
+    need = G * math.cos(roll) * math.tan(math.radians(LIMIT_DEG)) - G * math.sin(roll)   # v r at the limit
+    v = 5.0
+    p_below = feed(predictor, 5.0, lambda t: roll, v, lambda t: 0.9 * need / v)
+    assert math.isinf(p_below.time_to_pnr_s)
+    assert p_below.max_yaw_rate == pytest.approx(need / v, rel=1e-6)
+    predictor.reset()
+    p_above = feed(predictor, 5.0, lambda t: roll, v, lambda t: 1.05 * need / v)
+    assert p_above.time_to_pnr_s == 0.0
+
+
+def test_tightening_turn_is_seen_ahead(predictor):
+    # The yaw rate grows steadily: the PNR is ahead, not now.
+    roll = math.radians(15.0)
+    need = G * math.cos(roll) * math.tan(math.radians(LIMIT_DEG)) - G * math.sin(roll)
+    v = 5.0
+    r_end = 0.8 * need / v
+    p = feed(predictor, 4.0, lambda t: roll, v, lambda t: r_end * t / 4.0)
+    assert 0.0 < p.time_to_pnr_s < 3.0
