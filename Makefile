@@ -8,7 +8,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 57
 export MPLBACKEND := Agg
 
-.PHONY: demo test bench env
+.PHONY: demo test bench env warning-quality
 
 $(VENV)/.installed: requirements.txt setup.py
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
@@ -28,3 +28,8 @@ test: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	for b in bench/bench_*.py; do $(VENV)/bin/python $$b || exit 1; done
+
+# Warning quality (README "Warning quality"): score the monitor and the baselines on the MuJoCo set.
+warning-quality: $(VENV)/.installed
+	$(VENV)/bin/rollover-monitor evaluate bags/scenarios --out out/warning_quality
+	cp out/warning_quality/lead_vs_false_alarms.png docs/img/warning_quality.png

@@ -42,7 +42,7 @@ ROLL_DEG = 60.0
 
 
 def spec_of(s: catalogue.Scenario) -> str:
-    slope_world = () if s.terrain is None else (world.SMOOTH_PASSES, world.ROUGH_GAIN, world.GROUND_SOLREF, world.CELL,
+    slope_world = () if s.terrain is None else (world.SMOOTH_PASSES, world.ROUGH_GAIN, world.GROUND_SOLREF, world.CELL, world.STONE_OUT,
                                                 engine.BRAKE_DECEL, engine.ROLLED_DEG, pnr.BISECTIONS)
     text = repr((s.name, s.kind, s.seed, s.duration_s, s.terrain, s.hazard, *slope_world,
                  s.route().arrays()[0].round(3).tolist()))
@@ -96,13 +96,19 @@ def main(argv=None) -> int:
     p.add_argument('--force', action='store_true', help='regenerate even if cached')
     a = p.parse_args(argv)
     names = a.only or list(catalogue.ALL)
+    failed = []
     for name in names:
-        info = make(catalogue.ALL[name], a.out, a.force)
+        try:
+            info = make(catalogue.ALL[name], a.out, a.force)
+        except RuntimeError as exc:          # a scenario that does not do what it is meant to
+            print(f'{name}: FAILED: {exc}', flush=True)
+            failed.append(name)
+            continue
         keys = ('kind', 'half', 'duration_s', 'pnr_time_s', 'roll_time_s', 'hazard_time_s', 'sensible_before_pnr',
                 'pnr_resimulations', 'cpu_s', 'cached')
         print(name + ': ' + ' '.join(f'{k}={info[k]:.2f}' if isinstance(info.get(k), float) else f'{k}={info[k]}'
                                      for k in keys if k in info), flush=True)
-    return 0
+    return 1 if failed else 0
 
 
 if __name__ == '__main__':

@@ -10,7 +10,7 @@ drives along +x near y = 0; the ground rises towards +y (left side up) by the si
   near edge at ``y_edge``, ``width`` wide and ``depth`` deep;
 * ``rut``: a shallow channel under one wheel track (same fields as a ditch);
 * ``log``: a capsule lying along x under the uphill (left) wheel, radius ``r``, from ``x0`` to ``x1``;
-* ``stone``: a sphere half buried, radius ``r``, at ``(x, y)``;
+* ``stone``: a sphere of radius ``r`` at ``(x, y)``, buried so that 0.7 r stands out;
 * ``bump``: a capsule lying across the path (along y), radius ``r``, at ``x``.
 
 The tractor (bodies, joints, actuators, IMU site) is the MJCF of ``vehicle.mjcf()`` unchanged;
@@ -41,6 +41,7 @@ Z_BASE = 40.0          # heights are offset by this so the heightfield stays pos
 Z_MAX = 80.0
 SMOOTH_PASSES = 6
 ROUGH_GAIN = 3.0            # after the smoothing the spread is about half of ``roughness``
+STONE_OUT = 0.7             # a stone stands 0.7 r out of the ground
 GROUND_SOLREF = '0.05 1'    # softer than the default: the tyres' give, mixed with the wheels' contact
 
 
@@ -104,7 +105,7 @@ def _feature_geoms(terrain: Terrain) -> str:
             out.append(f'<geom name="log{k}" type="capsule" fromto="{f.x0} {f.y} {z0:.4f} {f.x1} {f.y} {z1:.4f}" '
                        f'size="{f.r}" {fr}/>')
         elif f.kind == 'stone':
-            z = terrain.height(f.x0, f.y) + Z_BASE + f.r * 0.3
+            z = terrain.height(f.x0, f.y) + Z_BASE + f.r * (STONE_OUT - 1.0)
             out.append(f'<geom name="stone{k}" type="sphere" pos="{f.x0} {f.y} {z:.4f}" size="{f.r}" {fr}/>')
         elif f.kind == 'bump':
             za = terrain.height(f.x0, -3.0) + Z_BASE
