@@ -31,5 +31,5 @@ bench: $(VENV)/.installed
 
 # Warning quality (README "Warning quality"): score the monitor and the baselines on the MuJoCo set.
 warning-quality: $(VENV)/.installed
-	$(VENV)/bin/rollover-monitor evaluate bags/scenarios --out out/warning_quality
+	$(VENV)/bin/rollover-monitor evaluate bags/scenarios --params config/warning_quality.yaml --out out/warning_quality
 	cp out/warning_quality/lead_vs_false_alarms.png docs/img/warning_quality.png

@@ -12,7 +12,8 @@ sensors and filter.
 * ``ltr``: quasi-static lateral load transfer ratio |g sin(roll) + v r| / (g cos(roll) tan(SSA)) >= threshold;
 * ``monitor_reactive``: the monitor's level rule without the prediction: static margin <= threshold
   (deg), or time to rollover <= the WARNING threshold, or energy margin <= 0;
-* ``monitor``: the same plus the predicted time to the point of no return <= threshold (s).
+* ``monitor``: static margin <= its threshold (deg), time to rollover <= 2 s, energy margin <= 0,
+  or the predicted time to the point of no return <= its threshold (s): a (margin, time) pair.
 """
 from __future__ import annotations
 
@@ -58,6 +59,9 @@ class Method:
 
     def alarm(self, tr, threshold):
         raise NotImplementedError
+
+    def describe(self, threshold) -> str:
+        return f'{threshold:g} {self.unit}'.strip()
 
 
 class Tilt(Method):
@@ -107,13 +111,20 @@ class MonitorReactive(Method):
 
 
 class MonitorPredictive(Method):
-    name, label, unit = 'monitor', 'monitor with the predicted point of no return', 's'
-    thresholds = tuple(np.round(np.arange(4.0, -0.01, -0.1), 2))
+    """Two knobs, as the monitor's parameters have them: the WARNING static margin
+    (``thresholds.warning_margin_deg``) and the time to the PNR that warns (``warning_ttr_s``)."""
+    name, label, unit = 'monitor', 'monitor with the predicted point of no return', ''
+    thresholds = tuple((m, t) for m in range(10, 31, 2) for t in (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0))
 
     def alarm(self, tr, thr):
-        cond = ((tr.margin_deg <= WARNING_MARGIN_DEG) | (tr.ttr_s <= WARNING_TTR_S) | (tr.energy_margin <= 0)
-                | (tr.ttp_s <= thr))
+        margin, ttp = thr
+        cond = ((tr.margin_deg <= margin) | (tr.ttr_s <= WARNING_TTR_S) | (tr.energy_margin <= 0)
+                | (tr.ttp_s <= ttp))
         return hold(tr.t_s, cond & tr.valid)
+
+    @staticmethod
+    def describe(thr):
+        return f'margin {thr[0]:g} deg, PNR {thr[1]:g} s'
 
 
 class MonitorLevels(Method):

@@ -19,13 +19,13 @@ def evaluate(items, methods, max_fa_per_hour: float = 0.5) -> dict:
         curve_tune = sweep(tune, m)
         curve_test = sweep(test, m)
         op = operating_point(curve_tune, max_fa_per_hour)
-        entry = {'label': m.label, 'unit': m.unit,
+        entry = {'label': m.label, 'unit': m.unit, 'describe': None,
                  'curve_test': [(thr, sc.summary()) for thr, sc in curve_test],
                  'curve_tune': [(thr, sc.summary()) for thr, sc in curve_tune]}
         if op is not None:
             thr = op[0]
             test_score = score(test, lambda tr, thr=thr: m.alarm(tr, thr))
-            entry.update(threshold=thr, tune=op[1].summary(), test=test_score.summary(),
+            entry.update(threshold=thr, describe=m.describe(thr), tune=op[1].summary(), test=test_score.summary(),
                          per_recording=test_score.per_recording)
         out['methods'][m.name] = entry
     return out
@@ -42,8 +42,7 @@ def table_rows(result) -> list:
         if t is None:
             rows.append([name, 'none within budget'] + ['–'] * (len(COLUMNS) - 2))
             continue
-        unit = f" {e['unit']}" if e['unit'] else ''
-        rows.append([name, f"{e['threshold']:g}{unit}", f"{t['detection_rate']:.0%}",
+        rows.append([name, e['describe'], f"{t['detection_rate']:.0%}",
                      f"{t['share_before_pnr']:.0%}", _f(t['lead_pnr_median_s']), _f(t['lead_pnr_p10_s']),
                      _f(t['lead_roll_median_s']), _f(t['lead_roll_p10_s']),
                      f"{t['false_alarms_per_hour']:.2f} ({t['false_alarms']} in {t['benign_hours']:.2f} h)",

@@ -48,7 +48,7 @@ class PredictionSettings:
     trend_tau_s: float = 0.5             # low-pass of the yaw-rate and speed trends
     trend_hold_s: float = 1.5            # trends are extrapolated at most this long
     max_curvature: float = 0.45          # 1/m, tightest turn the machine steers
-    roll_hold_s: float = 0.3             # the roll rate beyond the slope trend goes on this long
+    roll_hold_s: float = 0.0             # the roll rate beyond the slope trend goes on this long
 
 
 @dataclass(frozen=True)
