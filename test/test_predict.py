@@ -85,3 +85,32 @@ def test_tightening_turn_is_seen_ahead(predictor):
     r_end = 0.8 * need / v
     p = feed(predictor, 4.0, lambda t: roll, v, lambda t: r_end * t / 4.0)
     assert 0.0 < p.time_to_pnr_s < 3.0
+
+
+def test_levels_and_speed_advice_use_the_predicted_pnr():
+    # The steepening slope of the hand case through the risk assessment, driven to 41.6 deg of roll:
+    # static margin 48.9 - 41.6 = 7.3 deg, PNR in (43.9 - 41.6 - 0.41) / 1 = 1.89 s. With the
+    # WARNING margin set to 2 deg, the margin alone says CAUTION; the PNR (<= 2 s) says WARNING.
+    # The speed advice is capped at the safe share of the present 2 m/s.
+    from rollover_monitor.risk.assess import RiskAssessor
+    from rollover_monitor.risk.levels import Level, Thresholds
+    tractor = load_tractor(default_tractor_file())
+    th = Thresholds(warning_margin_deg=2.0, danger_margin_deg=1.0)
+    c, v = 1.0, 2.0
+
+    def run(enabled):
+        ra = RiskAssessor(tractor, th, prediction=PredictionSettings(enabled=enabled, axis_margin_deg=MARGIN_DEG))
+        fig = None
+        for k in range(int(20.6 * 200) + 1):
+            t = k / 200.0
+            fig = ra.assess(10**18 + int(t * 1e9), math.radians(21.0 + c * t), math.radians(c), v, 0.0)
+        return fig
+
+    without, fig = run(False), run(True)
+    assert without.level == Level.CAUTION
+    expected = (LIMIT_DEG - 41.6 - c * v / (2 * 0.25 * G)) / c
+    assert fig.time_to_pnr_s == pytest.approx(expected, abs=0.05)
+    assert fig.level == Level.WARNING
+    assert any('point of no return' in r for r in fig.reasons)
+    assert fig.recommended_max_speed <= fig.safe_speed_factor * v < v
+    assert without.recommended_max_speed > fig.recommended_max_speed
