@@ -11,6 +11,7 @@ from pathlib import Path
 from rollover_monitor.commands.common import add_tractor_option, finite_float, out_dir, tractor_from
 
 CACHE_VERSION = '1'
+BUDGETS = (0.5, 2.0, 5.0, 10.0)
 
 
 def _core_fingerprint() -> str:
@@ -110,7 +111,7 @@ def _trace(label, directory: Path, cache: Path, tractor, tractor_text: str, valu
 def cmd_evaluate(args) -> int:
     from rollover_monitor.evaluation.labels import LabelError, find_labels
     from rollover_monitor.evaluation.methods import MonitorLevels, all_methods
-    from rollover_monitor.evaluation.report import evaluate, markdown
+    from rollover_monitor.evaluation.report import at_budgets, budgets_markdown, evaluate, markdown
     from rollover_monitor.paths import default_tractor_file
     from rollover_monitor.plots.warning_quality import plot_curves
     from rollover_monitor.risk.predict import TipAxis
@@ -139,7 +140,11 @@ def cmd_evaluate(args) -> int:
     result['recordings'] = {lb.name: {'kind': lb.kind, 'half': lb.half, 'sensible_before_pnr': lb.sensible_before_pnr}
                             for lb, _ in items}
     (out / 'evaluation.json').write_text(json.dumps(result, indent=1, default=_json_default) + '\n')
-    table = markdown(result)
+    budgets = at_budgets(items, methods, BUDGETS)
+    result['at_budgets'] = {str(b): row for b, row in budgets.items()}
+    table = (markdown(result) + '\n\nMedian lead before the PNR on the test half (its false alarms per hour, share '
+             'warned before the PNR) at operating points chosen on the tune half within each budget:\n\n'
+             + budgets_markdown(budgets))
     (out / 'table.md').write_text(table + '\n')
     plot_curves(result, out / 'lead_vs_false_alarms.png')
     print(table)

@@ -102,7 +102,7 @@ class LoadTransfer(Method):
 
 class MonitorReactive(Method):
     name, label, unit = 'monitor_reactive', 'monitor, present state only (static margin, time to rollover)', 'deg'
-    thresholds = tuple(range(30, -1, -1))
+    thresholds = tuple(range(30, 1, -1))
     sensitive_low = False
 
     def alarm(self, tr, thr):
@@ -114,7 +114,7 @@ class MonitorPredictive(Method):
     """Two knobs, as the monitor's parameters have them: the WARNING static margin
     (``thresholds.warning_margin_deg``) and the time to the PNR that warns (``warning_ttr_s``)."""
     name, label, unit = 'monitor', 'monitor with the predicted point of no return', ''
-    thresholds = tuple((m, t) for m in range(10, 31, 2) for t in (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0))
+    thresholds = tuple((m, t) for m in range(2, 31, 2) for t in (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0))
 
     def alarm(self, tr, thr):
         margin, ttp = thr

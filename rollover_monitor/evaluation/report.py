@@ -55,3 +55,38 @@ def markdown(result) -> str:
     lines = ['| ' + ' | '.join(COLUMNS) + ' |', '|' + '---|' * len(COLUMNS)]
     lines += ['| ' + ' | '.join(r) + ' |' for r in rows]
     return '\n'.join(lines)
+
+
+def at_budgets(items, methods, budgets) -> dict:
+    """For each false-alarm budget (per benign hour): every method's operating point chosen on the
+    tune half, and its median lead before the PNR and false-alarm rate on the test half."""
+    tune = [(lb, tr) for lb, tr in items if lb.half == 'tune']
+    test = [(lb, tr) for lb, tr in items if lb.half == 'test'] or items
+    tune = tune or test
+    curves = {m.name: sweep(tune, m) for m in methods}
+    out = {}
+    for b in budgets:
+        row = {}
+        for m in methods:
+            op = operating_point(curves[m.name], b)
+            if op is None:
+                row[m.name] = None
+                continue
+            sc = score(test, lambda tr, thr=op[0]: m.alarm(tr, thr))
+            row[m.name] = {'threshold': m.describe(op[0]), 'lead_pnr_median_s': sc.stat('lead_pnr', 50),
+                           'false_alarms_per_hour': sc.fa_per_hour, 'before_pnr': sc.share_before_pnr}
+        out[b] = row
+    return out
+
+
+def budgets_markdown(table) -> str:
+    names = list(next(iter(table.values())))
+    lines = ['| budget (false alarms / h, tune half) | ' + ' | '.join(names) + ' |', '|' + '---|' * (len(names) + 1)]
+    for b, row in table.items():
+        cells = []
+        for n in names:
+            e = row[n]
+            cells.append('–' if e is None else
+                         f"{_f(e['lead_pnr_median_s'])} s ({e['false_alarms_per_hour']:.1f}/h, {e['before_pnr']:.0%})")
+        lines.append(f'| ≤ {b:g} | ' + ' | '.join(cells) + ' |')
+    return '\n'.join(lines)
