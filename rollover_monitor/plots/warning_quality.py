@@ -29,6 +29,7 @@ def plot_curves(result, path, half='test') -> None:
     ax.axvline(result['max_false_alarms_per_hour'], color='grey', ls=':', lw=1)
     ax.axhline(0.0, color='k', lw=0.6)
     ax.set_xscale('symlog', linthresh=1.0)
+    ax.set_xlim(left=0.0)
     ax.set_xlabel('false alarms per benign hour')
     ax.set_ylabel('median lead before the point of no return (s)')
     ax.set_title(f'{half} half: best median lead at each false-alarm rate (dots: operating points)', fontsize=10)
