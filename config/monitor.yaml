@@ -71,7 +71,7 @@ rollover_monitor:
       # braking the point of no return assumes (m/s^2) [0.1 .. 10] [read-only]
       brake_decel: 2.4516625
       # tilt kept from the model tipping angle for model error (deg) [0 .. 30] [read-only]
-      axis_margin_deg: 9.0
+      axis_margin_deg: 5.0
     filter:
       # IMU mount roll, pitch, yaw in the base frame (rad, URDF order) [read-only]
       mount_rpy: [0.0, 0.0, 0.0]

@@ -43,7 +43,7 @@ class PredictionSettings:
     step_s: float = 0.15
     brake_decel: float = 0.25 * G        # m/s^2, the braking the PNR assumes
     straighten_s: float = 0.5            # time for the wheels to go straight when braking
-    axis_margin_deg: float = 9.0         # tilt kept from the model's tipping angle (model error)
+    axis_margin_deg: float = 5.0         # tilt kept from the model's tipping angle (model error)
     slope_tau_s: float = 1.0             # low-pass of the roll angle that is taken as the slope
     trend_tau_s: float = 0.5             # low-pass of the yaw-rate and speed trends
     trend_hold_s: float = 1.5            # trends are extrapolated at most this long
