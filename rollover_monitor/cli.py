@@ -16,8 +16,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from rollover_monitor.commands import physics, recordings
-    from rollover_monitor.commands import axis3d, rops
+    from rollover_monitor.commands import axis3d, evaluate, physics, recordings, rops
     parser = _Parser(prog='rollover-monitor',
                      description='Lateral-rollover physics, OECD Code 6 checks and recording replay for tractors.')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', parser_class=_Parser)
@@ -26,6 +25,7 @@ def build_parser() -> argparse.ArgumentParser:
     recordings.register(sub)
     rops.register(sub)
     axis3d.register(sub)
+    evaluate.register(sub)
     return parser
 
 

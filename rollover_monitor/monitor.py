@@ -111,7 +111,7 @@ class Monitor:
         self.tractor = tractor
         self.settings = settings
         self.filter = RollFilter(settings.filter)
-        self.risk = RiskAssessor(tractor, settings.thresholds, settings.advice)
+        self.risk = RiskAssessor(tractor, settings.thresholds, settings.advice, prediction=settings.prediction)
         self.inputs = {name: _InputState() for name in INPUTS}
         pol = settings.inputs
         self.timeouts = {'imu': pol.imu_timeout_s, 'speed': pol.speed_timeout_s, 'slope': pol.slope_timeout_s}

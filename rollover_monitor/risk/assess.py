@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from rollover_monitor.physics.model import RolloverModel
 from rollover_monitor.risk import heading_tilt
 from rollover_monitor.risk.levels import Level, LevelMachine, Thresholds
+from rollover_monitor.risk.predict import PredictionSettings, Predictor, TipAxis
 from rollover_monitor.risk.rops_table import RopsEnergyTable
 from rollover_monitor.physics.axis3d import SIDES, planar_section
 from rollover_monitor.risk.stability import G, TipGeometry, TipGeometry3D, effective_tilt
@@ -41,13 +42,16 @@ class RiskFigures:
     stop_request: bool
     reasons: list = field(default_factory=list)
     tilt_rate_deg_s: float = math.nan    # heading- and turn-driven rate of the effective tilt, towards `side`
+    time_to_pnr_s: float = math.inf     # predicted time to the point of no return (risk/predict.py)
+    safe_speed_factor: float = 1.0      # share of the present speed that avoids it
+    ltr: float = math.nan               # quasi-static lateral load transfer ratio
 
 
 class RiskAssessor:
     """Turns an estimate (roll, roll rate, speed, yaw rate) into risk figures and a level."""
 
     def __init__(self, tractor, thresholds: Thresholds | None = None, advice: SpeedAdvice | None = None,
-                 model: RolloverModel | None = None):
+                 model: RolloverModel | None = None, prediction: PredictionSettings | None = None):
         self.tractor = tractor
         self.geo = TipGeometry(tractor)
         self.model = model or RolloverModel.preset(tractor, 'mixed')
@@ -64,6 +68,7 @@ class RiskAssessor:
         self.rating = rops_rating(tractor)
         self.levels = LevelMachine(thresholds or Thresholds())
         self.advice = advice or SpeedAdvice()
+        self.predictor = Predictor(TipAxis.from_tractor(tractor), prediction)
 
     def assess(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
                fault: bool = False, fault_reason: str = '', pitch: float = 0.0, pitch_rate: float = 0.0,
@@ -99,12 +104,20 @@ class RiskAssessor:
         tilt_rate = sign * heading_tilt.tilt_rate(roll, pitch, speed, yaw_rate, long_accel)
         e_rops, continuous = table.lookup(slope, max(kinetic - barrier, 0.0))
         ratio = e_rops / self.rating
-        level = self.levels.update(stamp_ns, math.degrees(margin), ttr, energy_margin, ratio, False)
+        pred = self.predictor.update(stamp_ns, roll, roll_rate, speed, yaw_rate)
+        # The predicted time to the point of no return meets the time-to-rollover thresholds.
+        level = self.levels.update(stamp_ns, math.degrees(margin), min(ttr, pred.time_to_pnr_s), energy_margin,
+                                   ratio, False)
         reasons = self._reasons(math.degrees(margin), ttr, energy_margin, ratio)
+        if pred.time_to_pnr_s <= self.levels.th.caution_ttr_s:
+            reasons.append(f'point of no return in {pred.time_to_pnr_s:.2f} s '
+                           f'(slow to {pred.safe_speed_factor:.0%} of the speed to avoid it)')
         vmax, stop = self._speed(level, roll, sign, yaw_rate)
+        if pred.time_to_pnr_s <= self.levels.th.caution_ttr_s and not stop:
+            vmax = min(vmax, pred.safe_speed_factor * max(speed, 0.0))
         return RiskFigures(stamp_ns, 'right' if sign > 0 else 'left', math.degrees(tilt), math.degrees(margin),
                            energy_margin, ttr, e_rops, ratio, continuous, level, vmax, stop, reasons,
-                           math.degrees(tilt_rate))
+                           math.degrees(tilt_rate), pred.time_to_pnr_s, pred.safe_speed_factor, pred.ltr)
 
     def _reasons(self, margin_deg, ttr, energy_margin, ratio):
         th = self.levels.th
