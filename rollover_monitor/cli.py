@@ -16,13 +16,14 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from rollover_monitor.commands import physics, recordings
+    from rollover_monitor.commands import diagnose, physics, recordings
     parser = _Parser(prog='rollover-monitor',
                      description='Lateral-rollover physics, OECD Code 6 checks and recording replay for tractors.')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', parser_class=_Parser)
     sub.required = True
     physics.register(sub)
     recordings.register(sub)
+    diagnose.register(sub)
     return parser
 
 

@@ -58,6 +58,8 @@ class ImpactOutcome:
     losses: dict = field(default_factory=dict)  # ledger name -> J dissipated in the impact
     sliding_energy: np.ndarray | float = 0.0    # J of translation kept as sliding along the ground
     rops_energy: np.ndarray | float = 0.0       # J absorbed by the ROPS in this impact
+    velocity: tuple | None = None               # cm velocity after the impact (laws that compute it)
+    separates: bool = False                     # the contact point leaves the ground (a bounce)
 
 
 def _momentum_balance(ctx: ImpactContext, v):
@@ -192,3 +194,84 @@ IMPACT_LAWS = {
     'rops_sliding': lambda tractor: SlidingRopsImpact(mu=tractor.impact.rops_friction,
                                                       ground_absorption=tractor.impact.ground_absorption),
 }
+
+
+
+@dataclass
+class FreeBodyContext(ImpactContext):
+    """State just before an impact of a body that is not rotating about a ground contact (in flight).
+
+    `velocity` is the cm velocity; `omega` the body's angular velocity; `arm_old` is unused.
+    """
+
+    velocity: tuple = (0.0, 0.0)
+
+    @property
+    def cm_velocity(self):
+        return self.velocity
+
+    @property
+    def kinetic_energy(self):
+        v = self.velocity
+        return 0.5 * self.mass * (v[0] * v[0] + v[1] * v[1]) + 0.5 * self.inertia_cm * self.omega ** 2
+
+
+@dataclass
+class RestitutionImpact:
+    """Impact of a contact point with Newton restitution and Coulomb friction (free-body impulses).
+
+    The contact point leaves the ground with `-restitution` times its normal approach velocity
+    (0: plastic, the hard impact of eq. 2.10; up to 1: elastic). Tangentially it sticks, or
+    with a finite `mu` it slides under a friction impulse bounded by `mu` times the normal
+    impulse (the reading of eq. 5.27-5.31 in `SlidingRopsImpact`). Impulses are solved with the
+    2x2 contact (Delassus) matrix of the free planar body, so the law also applies to a body
+    arriving in flight (`FreeBodyContext`). With restitution the point separates and the
+    body bounces: a compliant, lightly damped tyre at the wheel face (C), a ROPS that springs
+    back (E). The kinetic energy lost is booked as `loss_name` ('tyres' or 'rops'; ROPS
+    losses split with the ground by `ground_absorption`, eq. 5.38). With restitution 0 and
+    mu None it equals `HardImpact`; with restitution 0 and a finite mu, `SlidingRopsImpact`.
+    """
+
+    restitution: float = 0.0
+    mu: float | None = None
+    loss_name: str = 'rops'
+    ground_absorption: float = 0.0
+    name: str = 'restitution'
+
+    def apply(self, ctx: ImpactContext) -> ImpactOutcome:
+        m, Ic = ctx.mass, ctx.inertia_cm
+        e = float(self.restitution)
+        v = ctx.cm_velocity
+        r = (-ctx.arm_new[0], -ctx.arm_new[1])        # cm -> contact point
+        n, t = ctx.normal, ctx.tangent
+        w = ctx.omega
+        u = (v[0] - w * r[1], v[1] + w * r[0])       # contact point velocity
+        un = u[0] * n[0] + u[1] * n[1]
+        ut = u[0] * t[0] + u[1] * t[1]
+        rn, rt = cross(r, n), cross(r, t)
+        k_nn = 1 / m + rn * rn / Ic
+        k_tt = 1 / m + rt * rt / Ic
+        k_nt = rn * rt / Ic
+        det = k_nn * k_tt - k_nt * k_nt
+        dn = -(1 + e) * un                            # wanted normal velocity change
+        pn = (dn * k_tt + ut * k_nt) / det
+        pt = (-ut * k_nn - dn * k_nt) / det
+        if self.mu is not None and abs(pt) > self.mu * pn:
+            direction = np.sign(pt)
+            pn = dn / (k_nn + k_nt * direction * self.mu)
+            pt = direction * self.mu * pn
+        px, py = pn * n[0] + pt * t[0], pn * n[1] + pt * t[1]
+        vx, vy = v[0] + px / m, v[1] + py / m
+        omega = w + cross(r, (px, py)) / Ic
+        ke_before = ctx.kinetic_energy
+        ke_after = 0.5 * m * (vx * vx + vy * vy) + 0.5 * Ic * omega ** 2
+        loss = max(float(ke_before - ke_after), 0.0)
+        un_after = (vx - omega * r[1]) * n[0] + (vy + omega * r[0]) * n[1]
+        if self.loss_name == 'rops':
+            kg = self.ground_absorption
+            losses = {'rops': loss * (1 - kg), 'ground': loss * kg}
+            rops = loss * (1 - kg)
+        else:
+            losses, rops = {self.loss_name: loss}, 0.0
+        return ImpactOutcome(omega=np.float64(omega), losses=losses, rops_energy=rops,
+                             velocity=(float(vx), float(vy)), separates=bool(un_after > 1e-3))

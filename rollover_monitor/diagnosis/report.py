@@ -1,0 +1,203 @@
+"""The diagnosis as data (diagnosis.json) and as one plain sentence for a test engineer."""
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import brentq
+
+from rollover_monitor.diagnosis.candidates import BY_NAME
+from rollover_monitor.diagnosis.events import IMPACT_HALF_WIDTH_S
+from rollover_monitor.diagnosis.fit import FLOOR_ABS, FLOOR_REL, FLOOR_TIME, TILT_TOL, TIMING_TOL
+from rollover_monitor.diagnosis.selection import DELTA_BIC, MAX_CORRELATION, Z_MIN
+from rollover_monitor.physics.chain import energy_chain
+from rollover_monitor.physics.impacts import ElasticTyreImpact
+from rollover_monitor.physics.model import RolloverModel
+
+SCHEMA_VERSION = 1
+
+
+def _rms(x):
+    return float(np.sqrt(np.mean(np.square(x)))) if len(x) else None
+
+
+def phase_residuals(problem, fit_result):
+    """RMS of the whitened roll-rate residual (1 = at the tolerance) per data phase A-F."""
+    n_b = int(problem.keep.sum())
+    r = fit_result.residuals[:n_b]
+    out = {}
+    for ph, (a, b) in problem.ev.phase_windows(problem.t1).items():
+        m = (problem.t_bins >= a) & (problem.t_bins < b)
+        if m.any():
+            out[ph] = round(_rms(r[m]), 3)
+    return out
+
+
+def _data_rate(problem, t, side):
+    """Median data roll rate just before (side -1) or after (+1) an impact time."""
+    h = IMPACT_HALF_WIDTH_S
+    a, b = (t - h - 0.012, t - h) if side < 0 else (t + h, t + h + 0.012)
+    m = (problem.t_bins >= a) & (problem.t_bins <= b)
+    return float(np.median(problem.data_bins[m])) if m.any() else None
+
+
+def impact_table(problem, base_phys, fit_phys, base_fit, best_fit):
+    """Per impact: data and model roll-rate jumps, energy steps (planar), timing."""
+    tr = problem.tractor
+    inertia = [tr.inertia_about(p) for p in tr.contact_points]
+    rows = []
+    for label, t_data, k in (('C', problem.ev.t_c, 0), ('E', problem.ev.t_e, 1)):
+        if t_data is None:
+            continue
+        wb, wa = _data_rate(problem, t_data, -1), _data_rate(problem, t_data, +1)
+        row = {'impact': label, 't_s': round(t_data, 4),
+               'data': {'rate_before_rad_s': _r(wb), 'rate_after_rad_s': _r(wa),
+                        'rate_jump_rad_s': _r(wa - wb if wa is not None and wb is not None else None),
+                        'energy_step_J': _r(0.5 * inertia[k] * wb ** 2 - 0.5 * inertia[k + 1] * wa ** 2
+                                            if wa is not None and wb is not None else None, 1)}}
+        for tag, phys, f in (('base', base_phys, base_fit), ('fitted', fit_phys, best_fit)):
+            ev = next((e for e in phys.events if e['point'] == ('P2' if label == 'C' else 'P3')), None)
+            if ev is None:
+                row[tag] = None
+                continue
+            t_model = f.values['t_release_abs'] + ev['t']
+            i = int(np.searchsorted(phys.t, ev['t']))
+            w_before = float(phys.omega[max(i - 1, 0)])
+            row[tag] = {'t_s': round(t_model, 4), 'timing_error_s': round(t_model - t_data, 4),
+                        'rate_before_rad_s': _r(w_before), 'rate_after_rad_s': _r(ev['omega_after']),
+                        'energy_loss_J': _r(sum(ev['losses'].values()), 1)}
+        rows.append(row)
+    return rows
+
+
+def _r(x, nd=3):
+    return None if x is None else round(float(x), nd)
+
+
+def ke_equivalent(tractor, slope, tyre_loss):
+    """Chapter-6 ke of ElasticTyreImpact that gives the same wheel-impact loss (energy_chain)."""
+    model = RolloverModel(tractor, ElasticTyreImpact(ke=0.0))
+
+    def f(ke):
+        return float(energy_chain(model.with_laws(ElasticTyreImpact(ke=ke)), slope).tyre_loss) - tyre_loss
+    try:
+        if f(0.0) * f(1.0) > 0:
+            return None
+        return float(brentq(f, 0.0, 1.0, xtol=1e-6))
+    except ValueError:
+        return None
+
+
+def effect_entries(problem, fit_result, names, base_fit, fits, fit_phys):
+    out = []
+    for name in names:
+        cand = BY_NAME[name]
+        values, unc = {}, {}
+        for p in cand.params:
+            k = f'{name}.{p.name}'
+            values[p.name] = round(float(fit_result.values[k]), 6)
+            unc[p.name] = round(float(fit_result.uncertainties.get(k, np.nan)), 6)
+        if name == 'tyre_elasticity':
+            ke = ke_equivalent(problem.tractor, fit_phys.slope, fit_phys.tyre_loss)
+            if ke is not None:
+                values['ke_equivalent'] = round(ke, 4)
+        single = fits.get((name,))
+        evidence = {'delta_bic_vs_base': round(base_fit.bic - fit_result.bic, 1),
+                    'delta_bic_single_vs_base': round(base_fit.bic - single.bic, 1) if single else None,
+                    'z_from_base': {p.name: _r(abs(fit_result.values[f'{name}.{p.name}'] - p.base)
+                                               / max(fit_result.uncertainties.get(f'{name}.{p.name}', np.nan), 1e-12), 1)
+                                    for p in cand.params},
+                    'mechanism': cand.description}
+        out.append({'name': name, 'kind': cand.kind, 'values': values, 'uncertainties': unc,
+                    'evidence': evidence})
+    return out
+
+
+def _fmt_value(name, values, unc):
+    parts = []
+    for k, v in values.items():
+        if k == 'ke_equivalent':
+            continue
+        u = unc.get(k)
+        parts.append(f'{k.replace("_", " ")} {v:.3g} ± {u:.2g}' if u is not None and np.isfinite(u) else f'{k} {v:.3g}')
+    s = ', '.join(parts)
+    if 'ke_equivalent' in values:
+        s += f' (chapter-6 ke ≈ {values["ke_equivalent"]:.2f})'
+    return s
+
+
+def sentence(verdict, effects, ambiguous, e_base, e_fit, chi_before, chi_after):
+    if verdict != 'mismatch':
+        s = (f'The inelastic base model matches the recording within the sensor noise and the stated '
+             f'model tolerance: no significant mismatch; ROPS energy {e_base:.0f} J.')
+        if ambiguous:
+            s += f' (Effects that could not be told apart: {", ".join(ambiguous)}.)'
+        return s
+    phrases = [f'{BY_NAME[e["name"]].sentence}: {e["name"]} {_fmt_value(e["name"], e["values"], e["uncertainties"])}'
+               for e in effects]
+    s = '; '.join(phrases) if phrases else 'the base model misses the recording, but no single explanation stands out'
+    s = s[0].upper() + s[1:]
+    s += f'; the ROPS energy goes from {e_base:.0f} J to {e_fit:.0f} J'
+    s += f'; the residual falls from {chi_before:.2f} to {chi_after:.2f} times the tolerance'
+    if ambiguous:
+        s += f' (not identifiable apart, not named: {", ".join(ambiguous)})'
+    return s + '.'
+
+
+def build(problem, base, fits, sel, base_phys, fit_phys, rec, tractor_file, slope_deg):
+    chosen = fits.get(sel.chosen, base) if sel.chosen else base
+    verdict = 'mismatch' if sel.chosen else 'no significant mismatch'
+    named = sel.named if sel.chosen else []
+    best = chosen
+    effects = effect_entries(problem, best, named, base, fits, fit_phys)
+    n_b = int(problem.keep.sum())
+    rms_before = _rms(base.residuals[:n_b])
+    rms_after = _rms(best.residuals[:n_b])
+    ev = problem.ev
+    e_base, e_fit = base_phys.e_rops, fit_phys.e_rops
+    text = sentence(verdict, effects, sel.ambiguous, e_base, e_fit, rms_before, rms_after)
+    ranking = sorted(fits, key=lambda n: fits[n].bic)
+    doc = {
+        'schema_version': SCHEMA_VERSION,
+        'recording': rec.source, 'tractor': str(tractor_file), 'slope_deg': slope_deg,
+        'verdict': verdict,
+        'effects': effects,
+        'ambiguous': sel.ambiguous,
+        'sentence': text,
+        'rops_energy_J': {'base': round(e_base, 1), 'fitted': round(e_fit, 1)},
+        'tyre_loss_J': {'base': round(base_phys.tyre_loss, 1), 'fitted': round(fit_phys.tyre_loss, 1)},
+        'residual': {
+            'unit': 'RMS of the roll-rate residual divided by (noise + model tolerance); 1 = at the tolerance',
+            'before': round(rms_before, 3), 'after': round(rms_after, 3),
+            'reduction_percent': round(100 * (1 - rms_after / rms_before), 1) if rms_before else 0.0,
+            'per_phase_before': phase_residuals(problem, base),
+            'per_phase_after': phase_residuals(problem, best),
+            'chi2_before': round(base.chi2, 1), 'chi2_after': round(best.chi2, 1), 'n': base.n,
+        },
+        'impacts': impact_table(problem, base_phys, fit_phys, base, best),
+        'selection': {
+            'criterion': 'BIC = chi2 + k ln N on residuals whitened by noise + model tolerance',
+            'threshold_delta_bic': DELTA_BIC, 'max_correlation': MAX_CORRELATION, 'min_z': Z_MIN,
+            'chosen_model': list(sel.chosen), 'delta_bic_vs_base': round(sel.delta_bic, 1),
+            'reasons': sel.reasons,
+            'ranking': [{'model': list(n), 'delta_bic_vs_base': round(base.bic - fits[n].bic, 1)}
+                        for n in ranking[:12]],
+        },
+        'events': {
+            'direction': 'right' if ev.direction > 0 else 'left',
+            'release_s': round(ev.t_release, 4), 'still_s': [round(x, 4) for x in ev.still],
+            'tilt_at_rest_deg': round(float(np.degrees(ev.tilt)), 3),
+            'impacts_s': [round(i[0], 4) for i in ev.impacts],
+            'wheel_impact_C_s': ev.t_c, 'rops_impact_E_s': ev.t_e,
+            'phases': {k: [round(a, 4), round(b, 4)] for k, (a, b) in ev.phase_windows(problem.t1).items()},
+        },
+        'noise': {'gyro_sigma_rad_s': [round(float(x), 6) for x in ev.gyro_sigma],
+                  'acc_sigma_m_s2': [round(float(x), 5) for x in ev.acc_sigma],
+                  'gyro_bias_at_rest_rad_s': [round(float(x), 6) for x in ev.gyro_bias]},
+        'tolerance': {'floor_abs_rad_s': FLOOR_ABS, 'floor_rel': FLOOR_REL, 'floor_timing_s': FLOOR_TIME,
+                      'impact_timing_s': TIMING_TOL, 'tilt_deg': round(float(np.degrees(TILT_TOL)), 3)},
+        'saturation': {'samples': int(rec.saturated.sum()), 'channels': rec.saturation_notes,
+                       'policy': 'saturated samples are left out of every comparison'},
+        'repaired_nan_samples': rec.repaired_nan,
+        'sample_rate_hz': round(rec.rate, 2),
+        'fitted_values': {k: round(v, 6) for k, v in best.values.items()},
+    }
+    return doc

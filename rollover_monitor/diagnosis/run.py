@@ -1,0 +1,107 @@
+"""The diagnosis loop: compare, locate, name, model, show (docs/diagnosis.md).
+
+events -> base fit -> every single candidate -> every pair -> selection -> report. The fits
+run in a pool of worker processes (one per core, at most `workers`); each worker holds one
+copy of the problem and its simulation cache.
+"""
+from __future__ import annotations
+
+import itertools
+import os
+from concurrent.futures import ProcessPoolExecutor
+
+from rollover_monitor.diagnosis.candidates import CANDIDATES
+from rollover_monitor.diagnosis.events import find_events
+from rollover_monitor.diagnosis.fit import NUISANCE, Problem, fit, scan_start
+from rollover_monitor.diagnosis.selection import select
+
+PAIR_NFEV = 25
+_PROBLEM = None
+
+
+def _init(problem):
+    global _PROBLEM
+    _PROBLEM = problem
+
+
+def _fit_single(args):
+    name, base_values = args
+    start = scan_start(_PROBLEM, (name,), base_values)
+    return fit(_PROBLEM, (name,), start=start)
+
+
+def _fit_pair(args):
+    names, starts = args
+    best = None
+    for start in starts:
+        r = fit(_PROBLEM, names, start=start, max_nfev=PAIR_NFEV)
+        if best is None or r.chi2 < best.chi2:
+            best = r
+    return best
+
+
+def _pad(names, values, base_values):
+    """Values of a sub-model as a starting point of a bigger one (missing effects at base)."""
+    v = dict(values)
+    for c in CANDIDATES:
+        if c.name in names:
+            for p in c.params:
+                v.setdefault(f'{c.name}.{p.name}', p.base if c.kind != 'physics' or p.base == p.lower
+                             or p.base == p.upper else p.start)
+    return v
+
+
+def diagnose(rec, tractor, slope_deg, workers=None):
+    """Run the whole diagnosis; returns (problem, base fit, fits by names, selection)."""
+    events = find_events(rec)
+    problem = Problem(rec, events, tractor, slope_deg)
+    base = fit(problem, ())
+    names = [c.name for c in CANDIDATES]
+    workers = workers or min(2, os.cpu_count() or 1)
+    fits = {}
+    nuis = {p.name: base.values[p.name] for p in NUISANCE}
+    if workers > 1:
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_init, initargs=(problem,))
+        mapper = pool.map
+    else:
+        _init(problem)
+        pool, mapper = None, map
+    try:
+        for n, r in zip(names, mapper(_fit_single, [(n, nuis) for n in names])):
+            fits[(n,)] = r
+        jobs = []
+        for a, b in itertools.combinations(names, 2):
+            fa, fb = fits[(a,)], fits[(b,)]
+            first, second = (fa, fb) if fa.chi2 <= fb.chi2 else (fb, fa)
+            s1 = _pad((a, b), {**first.values, **{k: v for k, v in second.values.items() if '.' in k}}, nuis)
+            s2 = _pad((a, b), first.values, nuis)
+            jobs.append(((a, b), [s1, s2]))
+        for (pair, _), r in zip(jobs, mapper(_fit_pair, jobs)):
+            fits[pair] = r
+    finally:
+        if pool is not None:
+            pool.shutdown()
+    # a nested model can never fit worse than its parts: keep the better of a pair and its singles
+    for pair in [n for n in fits if len(n) == 2]:
+        for s in pair:
+            if fits[(s,)].chi2 < fits[pair].chi2 - 1e-9:
+                fits[pair] = _as_pair(problem, pair, fits[(s,)])
+    sel = select(base, fits)
+    return problem, base, fits, sel
+
+
+def _as_pair(problem, pair, single):
+    """A pair evaluated at its better single's optimum (the other effect at its base value)."""
+    from rollover_monitor.diagnosis.fit import FitResult, param_specs
+    import numpy as np
+    specs = param_specs(pair)
+    v = dict(single.values)
+    for k, p in specs:
+        v.setdefault(k, p.base)
+    k = len(specs)
+    keys = [kk for kk, _ in specs]
+    unc = {kk: single.uncertainties.get(kk, np.inf) for kk in keys}
+    corr = np.eye(k)
+    return FitResult(names=pair, values=v, uncertainties=unc, correlation=corr, keys=keys,
+                     chi2=single.chi2, n=single.n, k=k, bic=single.chi2 + k * np.log(single.n),
+                     residuals=single.residuals, success=single.success, nfev=0)

@@ -1,0 +1,104 @@
+"""Which effects to name: an information criterion with a stated threshold, then identifiability.
+
+Criterion: BIC = chi^2 + k ln N on the whitened residuals (noise + model-discrepancy floor,
+fit.py), k = all fitted parameters (nuisance included), N = residuals. Rules:
+
+1. a single effect is a candidate when it lowers the BIC of the base model by at least
+   DELTA_BIC (10: "very strong" evidence on the Kass-Raftery scale);
+2. a pair is chosen over the best single only when it lowers that single's BIC by DELTA_BIC too;
+3. another model within DELTA_BIC of the chosen one that names different effects makes
+   those effects ambiguous: they are reported as such, not named;
+4. identifiability: two chosen parameters correlated beyond MAX_CORRELATION cannot be told
+   apart (both ambiguous); a parameter within Z_MIN standard errors of its base value, or at
+   its base, is not named.
+
+No model passing rule 1: the verdict is "no significant mismatch".
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rollover_monitor.diagnosis.candidates import BY_NAME
+
+DELTA_BIC = 10.0
+MAX_CORRELATION = 0.95
+Z_MIN = 3.0
+
+
+@dataclass
+class Selection:
+    chosen: tuple                      # model chosen (names), () = base
+    named: list                        # effects named
+    ambiguous: list                    # effects that cannot be told apart from another explanation
+    reasons: list = field(default_factory=list)
+    delta_bic: float = 0.0             # base BIC - chosen BIC
+
+
+def _effect_keys(fit, name):
+    return [k for k in fit.keys if k.startswith(name + '.')]
+
+
+def select(base, fits: dict) -> Selection:
+    """fits: names tuple -> FitResult for every single and pair."""
+    singles = {n: f for n, f in fits.items() if len(n) == 1}
+    pairs = {n: f for n, f in fits.items() if len(n) == 2}
+    reasons = []
+    if not singles:
+        return Selection((), [], [], ['no candidate fitted'])
+    best_s = min(singles, key=lambda n: singles[n].bic)
+    gain_s = base.bic - singles[best_s].bic
+    if gain_s < DELTA_BIC:
+        reasons.append(f'best single effect {best_s[0]} lowers the BIC by {gain_s:.1f} < {DELTA_BIC:g}')
+        return Selection((), [], [], reasons, 0.0)
+    chosen = best_s
+    if pairs:
+        best_p = min(pairs, key=lambda n: pairs[n].bic)
+        gain_p = singles[best_s].bic - pairs[best_p].bic
+        if gain_p >= DELTA_BIC:
+            chosen = best_p
+            reasons.append(f'pair {" + ".join(best_p)} lowers the BIC of the best single '
+                           f'({best_s[0]}) by {gain_p:.1f} >= {DELTA_BIC:g}')
+        else:
+            reasons.append(f'best pair {" + ".join(best_p)} lowers the BIC of {best_s[0]} by only {gain_p:.1f}')
+    fc = fits[chosen]
+    named = list(chosen)
+    ambiguous = []
+    # rule 3: close alternatives naming other effects
+    for n, f in fits.items():
+        if n == chosen or f.bic - fc.bic >= DELTA_BIC:
+            continue
+        if len(n) < len(chosen) and set(n) <= set(chosen):
+            continue      # a subset of the chosen model would already have been chosen
+        if len(n) > len(chosen) and set(chosen) <= set(n):
+            continue      # a superset adds a parameter that does not pay for itself
+        for e in set(chosen) ^ set(n):
+            if e not in ambiguous:
+                ambiguous.append(e)
+        reasons.append(f'{" + ".join(n)} explains the recording almost as well '
+                       f'(BIC {f.bic - fc.bic:+.1f})')
+    # rule 4: identifiability within the chosen model
+    keys = {e: _effect_keys(fc, e) for e in chosen}
+    idx = {k: i for i, k in enumerate(fc.keys)}
+    for a in chosen:
+        for b in chosen:
+            if a >= b:
+                continue
+            for ka in keys[a]:
+                for kb in keys[b]:
+                    r = fc.correlation[idx[ka], idx[kb]]
+                    if np.isfinite(r) and abs(r) > MAX_CORRELATION:
+                        reasons.append(f'{ka} and {kb} are correlated (r = {r:.2f}): not identifiable apart')
+                        ambiguous += [e for e in (a, b) if e not in ambiguous]
+    for e in chosen:
+        for k in keys[e]:
+            p = next(q for q in BY_NAME[e].params if k.endswith('.' + q.name))
+            sd = fc.uncertainties.get(k, np.nan)
+            z = abs(fc.values[k] - p.base) / sd if sd and np.isfinite(sd) and sd > 0 else np.inf
+            if z < Z_MIN:
+                reasons.append(f'{k} = {fc.values[k]:.4g} is within {Z_MIN:g} standard errors of its base value')
+                if e in named:
+                    named.remove(e)
+    named = [e for e in named if e not in ambiguous]
+    return Selection(chosen, named, ambiguous, reasons, float(base.bic - fc.bic))

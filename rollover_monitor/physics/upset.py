@@ -1,0 +1,181 @@
+"""Time-domain upset with bounces: pivots, impacts and free flight between contacts.
+
+`simulate()` follows the thesis chain P1 -> P2 -> P3 with one impact each. A compliant tyre
+or a ROPS that springs back makes the body leave the ground after an impact, fly (constant
+roll rate, ballistic cm) and land again, possibly on another point; a body that stops in F
+swings back. `simulate_upset()` follows that: the body is always in one of two modes,
+
+* pivot about a ground contact P_k: I_k dw/dt = -m g (cm - P_k)_x (eq. 5.4), ended by
+  another body point reaching the slope (exact event location);
+* flight: cm ballistic, roll rate constant, ended by the first body point reaching the slope,
+
+and every contact goes through the impact law of that point (P1 and P2: the model's wheel
+law, P3: its ROPS law). A law that returns the post-impact cm velocity with `separates`
+(e.g. `RestitutionImpact` with restitution > 0) starts a flight; otherwise the body pivots
+about the new contact with the law's roll rate, as in the chain model. Without bounces the
+run equals `simulate()` (same laws, same events, same energies).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+from rollover_monitor.physics.chain import G
+from rollover_monitor.physics.geometry import downhill, ground_normal, rotate
+from rollover_monitor.physics.impacts import FreeBodyContext, ImpactContext
+
+MAX_IMPACTS = 40
+SEPARATION_SPEED = 1e-3    # m/s: a contact point leaving faster than this has bounced
+
+
+@dataclass
+class UpsetRun:
+    """Samples of one upset and its impacts. Angles rad, rates rad/s, energies J."""
+
+    t: np.ndarray
+    phi: np.ndarray
+    omega: np.ndarray
+    mode: np.ndarray                 # 'P1', 'P2', 'P3' (pivot) or 'flight' or 'rest' per sample
+    impacts: list = field(default_factory=list)   # dicts: t, point, ke_before, ke_after, losses, separates
+    e_rops: float = 0.0              # ROPS energy of the first ROPS impact (E)
+    tyre_loss: float = 0.0           # energy lost at the first wheel-face impact (C)
+
+    def first(self, point):
+        return next((i for i in self.impacts if i['point'] == point), None)
+
+
+def simulate_upset(model, slope: float, phi0: float, omega0: float = 0.0, t_end: float = 3.0,
+                   dt: float = 0.002) -> UpsetRun:
+    """Simulate from rotation about P1 at roll angle phi0 (rad) with roll rate omega0 until t_end."""
+    tr = model.tractor
+    pts = [np.asarray(p, float) for p in tr.contact_points]
+    cm_b = np.asarray(tr.cm, float)
+    m, ic = tr.mass, tr.roll_inertia_cm
+    n = np.array(ground_normal(slope), float)
+    tg = np.array(downhill(slope), float)
+    gvec = np.array([0.0, -G])
+    laws = [model.wheel_impact, model.wheel_impact, model.rops_impact]
+
+    def world(point_b, c, phi):
+        d = rotate(point_b - cm_b, phi)
+        return np.array([c[0] + d[0], c[1] + d[1]])
+
+    def heights(c, phi):
+        return np.array([world(p, c, phi) @ n for p in pts])
+
+    rows_t, rows_phi, rows_w, rows_mode = [], [], [], []
+    impacts = []
+    # start: pivot about P1 at the world origin
+    t0, phi, omega = 0.0, float(phi0), float(omega0)
+    mode, pivot_k, pivot_w = 'pivot', 0, np.zeros(2)
+    c = pivot_w + np.array(rotate(cm_b - pts[0], phi))
+    v = None
+
+    def record(tt, ph, ww, md):
+        rows_t.extend(tt)
+        rows_phi.extend(ph)
+        rows_w.extend(ww)
+        rows_mode.extend([md] * len(tt))
+
+    while t0 < t_end - 1e-9 and len(impacts) < MAX_IMPACTS:
+        if mode == 'rest':
+            record([t0, t_end], [phi, phi], [0.0, 0.0], 'rest')
+            break
+        if mode == 'pivot':
+            k, pk = pivot_k, pivot_w
+            ik = tr.inertia_about(pts[k])
+            arm_b = cm_b - pts[k]
+
+            def rhs(_t, y, arm_b=arm_b, ik=ik):
+                ax, _ = rotate(arm_b, y[0])
+                return [y[1], -m * G * ax / ik]
+            evs = []
+            others = [j for j in range(3) if j != k]
+            for j in others:
+                rel = pts[j] - pts[k]
+
+                def ev(_t, y, rel=rel, pk=pk):
+                    d = rotate(rel, y[0])
+                    return (pk[0] + d[0]) * n[0] + (pk[1] + d[1]) * n[1] + 1e-9
+                ev.terminal, ev.direction = True, -1
+                evs.append(ev)
+            sol = solve_ivp(rhs, (t0, t_end), [phi, omega], method='DOP853', rtol=1e-9, atol=1e-11,
+                            events=evs, dense_output=True)
+            t1 = float(sol.t[-1])
+            grid = np.arange(np.ceil(t0 / dt) * dt, t1, dt)
+            grid = grid[grid > t0]
+            ys = sol.sol(grid) if len(grid) else np.zeros((2, 0))
+            record([t0] + list(grid) + [t1], [phi] + list(ys[0]) + [float(sol.y[0, -1])],
+                   [omega] + list(ys[1]) + [float(sol.y[1, -1])], f'P{k + 1}')
+            phi, omega, t0 = float(sol.y[0, -1]), float(sol.y[1, -1]), t1
+            if sol.status != 1:
+                break
+            hit = others[next(i for i, te in enumerate(sol.t_events) if len(te))]
+            arm_old = tuple(rotate(arm_b, phi))
+            c = pk + np.array(arm_old)
+            ctx_new = cm_b - pts[hit]
+            ctx = ImpactContext(mass=m, inertia_cm=ic, omega=np.float64(omega), arm_old=arm_old,
+                                arm_new=tuple(rotate(ctx_new, phi)), normal=tuple(n), tangent=tuple(tg))
+            v = np.array(ctx.cm_velocity, float)
+        else:   # flight
+            def state(tau):
+                return c + v * tau + 0.5 * gvec * tau * tau, phi + omega * tau
+            taus = np.arange(dt / 4, t_end - t0 + dt / 4, dt / 4)
+            cs = c[None, :] + v[None, :] * taus[:, None] + 0.5 * gvec[None, :] * taus[:, None] ** 2
+            phis = phi + omega * taus
+            hs = np.stack([(cs[:, 0] + rotate(p - cm_b, phis)[0]) * n[0]
+                           + (cs[:, 1] + rotate(p - cm_b, phis)[1]) * n[1] for p in pts], axis=1)
+            below = hs < 0
+            first = [int(np.argmax(below[:, j])) if below[:, j].any() else None for j in range(3)]
+            cand = [(taus[i], j) for j, i in enumerate(first) if i is not None]
+            if not cand:
+                record(list(t0 + taus[::4]), list(phis[::4]), [omega] * len(taus[::4]), 'flight')
+                t0 = t_end
+                break
+            tau_hit, hit = min(cand)
+            i_hit = int(np.searchsorted(taus, tau_hit))
+            lo = taus[i_hit - 1] if i_hit > 0 else 0.0
+            f = lambda tau, j=hit: float(heights(*state(tau))[j])  # noqa: E731
+            tau = brentq(f, lo, tau_hit, xtol=1e-10) if f(lo) > 0 else tau_hit
+            keep = taus < tau
+            record([t0] + list(t0 + taus[keep][::4]) + [t0 + tau],
+                   [phi] + list(phis[keep][::4]) + [phi + omega * tau],
+                   [omega] * (2 + len(taus[keep][::4])), 'flight')
+            c, phi = state(tau)
+            v = v + gvec * tau
+            t0 += tau
+            ctx = FreeBodyContext(mass=m, inertia_cm=ic, omega=np.float64(omega), arm_old=(0.0, 0.0),
+                                  arm_new=tuple(rotate(cm_b - pts[hit], phi)), normal=tuple(n),
+                                  tangent=tuple(tg), velocity=tuple(v))
+        # impact at body point `hit`
+        ke_before = float(ctx.kinetic_energy)
+        out = laws[hit].apply(ctx)
+        omega = float(out.omega)
+        arm_new = np.array(ctx.arm_new)
+        hit_w = c - arm_new
+        if out.velocity is not None and out.separates:
+            v = np.array(out.velocity, float)
+            mode = 'flight'
+            ke_after = 0.5 * m * float(v @ v) + 0.5 * ic * omega ** 2
+        else:
+            mode, pivot_k, pivot_w = 'pivot', hit, hit_w
+            ke_after = 0.5 * tr.inertia_about(pts[hit]) * omega ** 2
+            # a body lying on two contacts with little motion left comes to rest
+            h = heights(c, phi)
+            if abs(omega) < 0.05 and any(abs(h[j]) < 1e-4 for j in range(3) if j != hit):
+                mode = 'rest'
+        impacts.append({'t': t0, 'point': f'P{hit + 1}', 'roll_deg': float(np.degrees(phi)),
+                        'ke_before': ke_before, 'ke_after': ke_after,
+                        'losses': {k: float(x) for k, x in out.losses.items()},
+                        'rops_energy': float(out.rops_energy), 'separates': mode == 'flight',
+                        'omega_after': omega})
+        record([t0], [phi], [omega], mode if mode != 'pivot' else f'P{hit + 1}')
+    first_rops = next((i for i in impacts if i['point'] == 'P3'), None)
+    first_wheel = next((i for i in impacts if i['point'] == 'P2'), None)
+    return UpsetRun(t=np.array(rows_t), phi=np.array(rows_phi), omega=np.array(rows_w),
+                    mode=np.array(rows_mode), impacts=impacts,
+                    e_rops=first_rops['rops_energy'] if first_rops else 0.0,
+                    tyre_loss=sum(first_wheel['losses'].values()) if first_wheel else 0.0)
