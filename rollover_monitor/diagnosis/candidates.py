@@ -9,7 +9,7 @@ ROPS, eq. 2.10) with the tractor file and the slope given on the command line.
 
 | name | kind | parameters | mechanism |
 |---|---|---|---|
-| tyre_elasticity | physics | restitution | `RestitutionImpact` at C: the tyres return part of the impact energy, the tractor bounces |
+| tyre_elasticity | physics | ke | `ElasticTyreImpact(ke)` at C: the tyres return part of the impact energy |
 | rops_sliding | physics | mu | `RestitutionImpact(mu=mu)` at E (= `SlidingRopsImpact`): the ROPS point slides with Coulomb friction |
 | ground_absorption | physics | duration_s | soft soil yields under the ROPS: impact E spread over a duration |
 | rops_springback | physics | restitution | `RestitutionImpact(e)` at E: the ROPS springs back, the roll rate after E partly reversed |
@@ -39,6 +39,7 @@ class Param:
     start: float       # first guess of a fit
     unit: str = ''
     cheap: bool = False  # True: changes only the measurement / post-processing, no new simulation
+    relevant: float = 0.0  # smallest change from `base` that matters to a test engineer
 
 
 @dataclass(frozen=True)
@@ -52,55 +53,55 @@ class Candidate:
 
 CANDIDATES = (
     Candidate('tyre_elasticity', 'physics',
-              (Param('restitution', 0.0, 0.0, 0.98, 0.1, 0.5),),
-              'compliant tyre at the wheel-face impact C: Newton restitution of the upper wheel edge '
-              '(RestitutionImpact; the tractor bounces); reported with the equivalent chapter-6 ke',
+              (Param('ke', 0.0, 0.0, 1.0, 0.1, 0.5, relevant=0.1),),
+              'compliant tyre at the wheel-face impact C: the ground-normal velocity of the cm is returned '
+              'by the factor ke (ElasticTyreImpact, chapter-6 convention)',
               'the tyres returned part of the wheel-impact energy'),
     Candidate('rops_sliding', 'physics',
-              (Param('mu', 1.6, 0.0, 1.6, 0.2, 0.6),),
+              (Param('mu', 1.6, 0.0, 1.6, 0.2, 0.6, relevant=0.3),),
               'the ROPS point slides on the ground at E with Coulomb friction mu (SlidingRopsImpact); '
               'mu >= 1.59 sticks (= base)',
               'the ROPS slid on the ground instead of pivoting'),
     Candidate('ground_absorption', 'physics',
-              (Param('duration_s', 0.0, 0.0, 0.12, 0.02, 0.03, 's', cheap=True),),
+              (Param('duration_s', 0.0, 0.0, 0.12, 0.02, 0.03, 's', cheap=True, relevant=0.015),),
               'soft ground under the ROPS yields during E: the ROPS impact lasts duration_s instead of '
               'being instantaneous (its energy split with the ROPS is not observable from an IMU)',
               'the ground yielded under the ROPS and spread the ROPS impact over time'),
     Candidate('rops_springback', 'physics',
-              (Param('restitution', 0.0, 0.0, 0.98, 0.1, 0.3),),
+              (Param('restitution', 0.0, 0.0, 0.98, 0.1, 0.3, relevant=0.1),),
               'the ROPS springs back elastically at E: Newton restitution at the ROPS point '
               '(RestitutionImpact at P3)',
               'the ROPS sprang back and returned part of the impact'),
     Candidate('initial_velocity', 'physics',
-              (Param('omega0', 0.0, 0.0, 1.5, 0.1, 0.02, 'rad/s'),),
+              (Param('omega0', 0.0, 0.0, 1.5, 0.1, 0.02, 'rad/s', relevant=0.05),),
               'released with a roll rate omega0 (rad/s) instead of from rest',
               'the machine was released with a roll rate, not from rest'),
     Candidate('slope_offset', 'physics',
-              (Param('delta_slope_deg', 0.0, -6.0, 6.0, 0.5, 0.0, 'deg'),),
+              (Param('delta_slope_deg', 0.0, -6.0, 6.0, 0.5, 0.0, 'deg', relevant=0.5),),
               'the slope differs from the one given by delta_slope_deg',
               'the slope differs from the one given'),
     Candidate('cm_height', 'parameter',
-              (Param('delta_m', 0.0, -0.2, 0.3, 0.02, 0.0, 'm'),),
+              (Param('delta_m', 0.0, -0.2, 0.3, 0.02, 0.0, 'm', relevant=0.02),),
               'the cm height differs from the tractor file by delta_m',
               'the centre of mass is not where the tractor file puts it'),
     Candidate('roll_inertia', 'parameter',
-              (Param('factor', 1.0, 0.3, 3.0, 0.1, 1.0),),
+              (Param('factor', 1.0, 0.3, 3.0, 0.1, 1.0, relevant=0.05),),
               'the roll inertia about the cm is factor times the tractor file value',
               'the roll inertia in the tractor file is off'),
     Candidate('mass', 'parameter',
-              (Param('factor', 1.0, 0.5, 2.0, 0.1, 1.0),),
+              (Param('factor', 1.0, 0.5, 2.0, 0.1, 1.0, relevant=0.05),),
               'the mass is factor times the tractor file value (roll inertia about the cm kept)',
               'the mass in the tractor file is off'),
     Candidate('gyro_bias', 'sensor',
-              (Param('bias', 0.0, -0.3, 0.3, 0.005, 0.0, 'rad/s', cheap=True),),
+              (Param('bias', 0.0, -0.3, 0.3, 0.005, 0.0, 'rad/s', cheap=True, relevant=0.003),),
               'constant offset of the roll-rate gyro (rad/s)',
               'the roll-rate gyro has an offset'),
     Candidate('gyro_scale', 'sensor',
-              (Param('scale_error', 0.0, -0.3, 0.3, 0.02, 0.0, cheap=True),),
+              (Param('scale_error', 0.0, -0.3, 0.3, 0.02, 0.0, cheap=True, relevant=0.01),),
               'relative gain error of the roll-rate gyro',
               'the roll-rate gyro has a gain error'),
     Candidate('time_offset', 'sensor',
-              (Param('lag_s', 0.0, -0.15, 0.15, 0.005, 0.0, 's', cheap=True),),
+              (Param('lag_s', 0.0, -0.15, 0.15, 0.005, 0.0, 's', cheap=True, relevant=0.004),),
               'the gyro channel lags the accelerometer channel by lag_s (s)',
               'the gyro and the accelerometer are not in time with each other'),
 )
@@ -112,4 +113,7 @@ NUISANCE = (
     Param('t_release', 0.0, -1.0, 1.0, 0.02, 0.0, 's', cheap=True),       # relative to the detected release
     Param('ln_delta', np.log(0.005), np.log(2e-5), np.log(0.08), 0.5, np.log(0.005)),  # ln(rad past the tipping point)
     Param('contact_s', 0.004, 0.0005, 0.02, 0.002, 0.004, 's', cheap=True),   # contact duration (smoothing)
+    # roll rate at the release below the relevant size of initial_velocity: the kick of any real
+    # release (a hold let go, a jack pulled away); initial_velocity replaces it
+    Param('release_rate', 0.0, 0.0, 0.05, 0.01, 0.01, 'rad/s'),
 )

@@ -32,7 +32,7 @@ FLOOR_REL = 0.03       # of |w|
 FLOOR_TIME = 0.003     # s: timing tolerance of a soft contact against the rigid model
 TIMING_TOL = 0.003     # s, added to the sample period for the impact-time residuals
 TILT_TOL = np.radians(0.3)   # rad: mount alignment and contact-geometry tolerance of the still tilt
-MAX_NFEV = 40
+MAX_NFEV = 100
 GRID_POINTS = 6
 U0 = 100.0
 DIFF_STEP = 1e-5
@@ -146,7 +146,7 @@ class Problem:
 
 
 def param_specs(names):
-    specs = [(p.name, p) for p in NUISANCE]
+    specs = [(p.name, p) for p in NUISANCE if not (p.name == 'release_rate' and 'initial_velocity' in names)]
     for n in names:
         for p in BY_NAME[n].params:
             specs.append((f'{n}.{p.name}', p))

@@ -15,16 +15,16 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from rollover_monitor.physics.impacts import RestitutionImpact
+from rollover_monitor.physics.impacts import ElasticTyreImpact, HardImpact, RestitutionImpact
 from rollover_monitor.physics.model import RolloverModel
 from rollover_monitor.physics.upset import simulate_upset
 
 SIM_DT = 0.004      # s, output step of simulate(); impacts are located exactly whatever the step
 FINE_DT = 0.0005    # s, grid of the smoothed prediction
 
-PHYSICS_KEYS = ('tyre_elasticity.restitution', 'rops_sliding.mu', 'rops_springback.restitution',
+PHYSICS_KEYS = ('tyre_elasticity.ke', 'rops_sliding.mu', 'rops_springback.restitution',
                 'initial_velocity.omega0', 'slope_offset.delta_slope_deg', 'cm_height.delta_m',
-                'roll_inertia.factor', 'mass.factor', 'ln_delta')
+                'roll_inertia.factor', 'mass.factor', 'ln_delta', 'release_rate')
 
 
 @dataclass
@@ -58,8 +58,8 @@ def tractor_of(tractor, values):
 def model_of(tractor, values) -> RolloverModel:
     """The planar model with the candidate laws (base: plastic, sticking impacts = eq. 2.10)."""
     tr = tractor_of(tractor, values)
-    wheel = RestitutionImpact(restitution=values.get('tyre_elasticity.restitution', 0.0),
-                              loss_name='tyres', name='tyre_elasticity')
+    ke = values.get('tyre_elasticity.ke', 0.0)
+    wheel = ElasticTyreImpact(ke=ke) if ke > 0 else HardImpact()
     rops = RestitutionImpact(restitution=values.get('rops_springback.restitution', 0.0),
                              mu=values.get('rops_sliding.mu'), loss_name='rops', name='rops')
     return RolloverModel(tr, wheel, rops)
@@ -71,7 +71,7 @@ def run_physics(tractor, slope_deg, values, t_span) -> Physics:
     slope = np.radians(slope_deg + values.get('slope_offset.delta_slope_deg', 0.0))
     slope = float(np.clip(slope, 0.0, np.radians(59)))
     phi0 = float(tr.static_tip_angle) + float(np.exp(values['ln_delta']))
-    omega0 = float(values.get('initial_velocity.omega0', 0.0))
+    omega0 = float(values.get('initial_velocity.omega0', values.get('release_rate', 0.0)))
     run = simulate_upset(model, slope, phi0, omega0, t_end=t_span, dt=SIM_DT)
     c = run.first('P2')
     e = run.first('P3')

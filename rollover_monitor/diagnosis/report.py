@@ -95,10 +95,8 @@ def effect_entries(problem, fit_result, names, base_fit, fits, fit_phys):
             k = f'{name}.{p.name}'
             values[p.name] = round(float(fit_result.values[k]), 6)
             unc[p.name] = round(float(fit_result.uncertainties.get(k, np.nan)), 6)
-        if name == 'tyre_elasticity':
-            ke = ke_equivalent(problem.tractor, fit_phys.slope, fit_phys.tyre_loss)
-            if ke is not None:
-                values['ke_equivalent'] = round(ke, 4)
+        if name == 'gyro_bias':     # back to the sensor's own x axis
+            values['bias'] = round(problem.ev.direction * values['bias'], 6)
         single = fits.get((name,))
         evidence = {'delta_bic_vs_base': round(base_fit.bic - fit_result.bic, 1),
                     'delta_bic_single_vs_base': round(base_fit.bic - single.bic, 1) if single else None,

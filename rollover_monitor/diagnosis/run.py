@@ -15,7 +15,9 @@ from rollover_monitor.diagnosis.events import find_events
 from rollover_monitor.diagnosis.fit import NUISANCE, Problem, fit, scan_start
 from rollover_monitor.diagnosis.selection import select
 
-PAIR_NFEV = 25
+PAIR_SCREEN_NFEV = 8     # every pair: a short fit from its singles' optima
+PAIR_NFEV = 30           # the most promising pairs: fitted to convergence
+PAIR_REFINE = 6
 _PROBLEM = None
 
 
@@ -31,13 +33,8 @@ def _fit_single(args):
 
 
 def _fit_pair(args):
-    names, starts = args
-    best = None
-    for start in starts:
-        r = fit(_PROBLEM, names, start=start, max_nfev=PAIR_NFEV)
-        if best is None or r.chi2 < best.chi2:
-            best = r
-    return best
+    names, start, nfev = args
+    return fit(_PROBLEM, names, start=start, max_nfev=nfev)
 
 
 def _pad(names, values, base_values):
@@ -74,10 +71,15 @@ def diagnose(rec, tractor, slope_deg, workers=None):
             fa, fb = fits[(a,)], fits[(b,)]
             first, second = (fa, fb) if fa.chi2 <= fb.chi2 else (fb, fa)
             s1 = _pad((a, b), {**first.values, **{k: v for k, v in second.values.items() if '.' in k}}, nuis)
-            s2 = _pad((a, b), first.values, nuis)
-            jobs.append(((a, b), [s1, s2]))
-        for (pair, _), r in zip(jobs, mapper(_fit_pair, jobs)):
+            jobs.append(((a, b), s1, PAIR_SCREEN_NFEV))
+        for (pair, _, _), r in zip(jobs, mapper(_fit_pair, jobs)):
             fits[pair] = r
+        # refine the pairs that could matter: the best by the screening BIC
+        top = sorted((j for j in jobs), key=lambda j: fits[j[0]].bic)[:PAIR_REFINE]
+        refine = [(pair, fits[pair].values, PAIR_NFEV) for pair, _, _ in top]
+        for (pair, _, _), r in zip(refine, mapper(_fit_pair, refine)):
+            if r.chi2 <= fits[pair].chi2:
+                fits[pair] = r
     finally:
         if pool is not None:
             pool.shutdown()

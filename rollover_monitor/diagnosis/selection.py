@@ -9,8 +9,11 @@ fit.py), k = all fitted parameters (nuisance included), N = residuals. Rules:
 3. another model within DELTA_BIC of the chosen one that names different effects makes
    those effects ambiguous: they are reported as such, not named;
 4. identifiability: two chosen parameters correlated beyond MAX_CORRELATION cannot be told
-   apart (both ambiguous); a parameter within Z_MIN standard errors of its base value, or at
-   its base, is not named.
+   apart (both ambiguous);
+5. relevance: a model takes part in rules 1-3 only if each of its effects differs from the
+   base value by at least Z_MIN standard errors and by at least the effect's stated relevant
+   size (candidates.py, e.g. 0.05 rad/s of release rate, 0.5 deg of slope): a statistically
+   clear but physically negligible parameter is no finding.
 
 No model passing rule 1: the verdict is "no significant mismatch".
 """
@@ -40,28 +43,56 @@ def _effect_keys(fit, name):
     return [k for k in fit.keys if k.startswith(name + '.')]
 
 
+def irrelevant(fit):
+    """Effects of a fit that fail rule 5, with the reason."""
+    out = []
+    for e in fit.names:
+        for p in BY_NAME[e].params:
+            k = f'{e}.{p.name}'
+            d = abs(fit.values[k] - p.base)
+            sd = fit.uncertainties.get(k, np.nan)
+            z = d / sd if sd and np.isfinite(sd) and sd > 0 else (np.inf if d > 0 else 0.0)
+            if z < Z_MIN:
+                out.append((e, f'{k} = {fit.values[k]:.4g} is within {Z_MIN:g} standard errors of its base'))
+            elif d < p.relevant:
+                out.append((e, f'{k} = {fit.values[k]:.4g} differs from its base {p.base:g} by less than '
+                               f'the relevant size {p.relevant:g}'))
+    return out
+
+
 def select(base, fits: dict) -> Selection:
     """fits: names tuple -> FitResult for every single and pair."""
+    reasons = []
+    valid = {}
+    for n, f in fits.items():
+        bad = irrelevant(f)
+        if bad:
+            if len(n) == 1 and base.bic - f.bic >= DELTA_BIC:
+                reasons.append(f'{n[0]} lowers the BIC by {base.bic - f.bic:.1f}, but {bad[0][1]}')
+            continue
+        valid[n] = f
+    fits = valid
     singles = {n: f for n, f in fits.items() if len(n) == 1}
     pairs = {n: f for n, f in fits.items() if len(n) == 2}
-    reasons = []
-    if not singles:
-        return Selection((), [], [], ['no candidate fitted'])
-    best_s = min(singles, key=lambda n: singles[n].bic)
-    gain_s = base.bic - singles[best_s].bic
-    if gain_s < DELTA_BIC:
-        reasons.append(f'best single effect {best_s[0]} lowers the BIC by {gain_s:.1f} < {DELTA_BIC:g}')
-        return Selection((), [], [], reasons, 0.0)
-    chosen = best_s
+    chosen, ref = (), base
+    if singles:
+        best_s = min(singles, key=lambda n: singles[n].bic)
+        gain_s = base.bic - singles[best_s].bic
+        if gain_s >= DELTA_BIC:
+            chosen, ref = best_s, singles[best_s]
+        else:
+            reasons.append(f'best single effect {best_s[0]} lowers the BIC by {gain_s:.1f} < {DELTA_BIC:g}')
     if pairs:
         best_p = min(pairs, key=lambda n: pairs[n].bic)
-        gain_p = singles[best_s].bic - pairs[best_p].bic
+        gain_p = ref.bic - pairs[best_p].bic
+        what = chosen[0] if chosen else 'the base model'
         if gain_p >= DELTA_BIC:
             chosen = best_p
-            reasons.append(f'pair {" + ".join(best_p)} lowers the BIC of the best single '
-                           f'({best_s[0]}) by {gain_p:.1f} >= {DELTA_BIC:g}')
+            reasons.append(f'pair {" + ".join(best_p)} lowers the BIC of {what} by {gain_p:.1f} >= {DELTA_BIC:g}')
         else:
-            reasons.append(f'best pair {" + ".join(best_p)} lowers the BIC of {best_s[0]} by only {gain_p:.1f}')
+            reasons.append(f'best pair {" + ".join(best_p)} lowers the BIC of {what} by only {gain_p:.1f}')
+    if not chosen:
+        return Selection((), [], [], reasons, 0.0)
     fc = fits[chosen]
     named = list(chosen)
     ambiguous = []
@@ -91,14 +122,5 @@ def select(base, fits: dict) -> Selection:
                     if np.isfinite(r) and abs(r) > MAX_CORRELATION:
                         reasons.append(f'{ka} and {kb} are correlated (r = {r:.2f}): not identifiable apart')
                         ambiguous += [e for e in (a, b) if e not in ambiguous]
-    for e in chosen:
-        for k in keys[e]:
-            p = next(q for q in BY_NAME[e].params if k.endswith('.' + q.name))
-            sd = fc.uncertainties.get(k, np.nan)
-            z = abs(fc.values[k] - p.base) / sd if sd and np.isfinite(sd) and sd > 0 else np.inf
-            if z < Z_MIN:
-                reasons.append(f'{k} = {fc.values[k]:.4g} is within {Z_MIN:g} standard errors of its base value')
-                if e in named:
-                    named.remove(e)
     named = [e for e in named if e not in ambiguous]
     return Selection(chosen, named, ambiguous, reasons, float(base.bic - fc.bic))

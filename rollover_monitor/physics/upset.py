@@ -28,6 +28,7 @@ from rollover_monitor.physics.geometry import downhill, ground_normal, rotate
 from rollover_monitor.physics.impacts import FreeBodyContext, ImpactContext
 
 MAX_IMPACTS = 40
+_FALL_CACHE = {}   # first pivot phase (release -> first contact) by its inputs
 SEPARATION_SPEED = 1e-3    # m/s: a contact point leaving faster than this has bounced
 
 
@@ -102,8 +103,18 @@ def simulate_upset(model, slope: float, phi0: float, omega0: float = 0.0, t_end:
                     return (pk[0] + d[0]) * n[0] + (pk[1] + d[1]) * n[1] + 1e-9
                 ev.terminal, ev.direction = True, -1
                 evs.append(ev)
-            sol = solve_ivp(rhs, (t0, t_end), [phi, omega], method='DOP853', rtol=1e-9, atol=1e-11,
-                            events=evs, dense_output=True)
+            key = None
+            if not impacts:   # the fall from the release depends on neither impact law: reuse it
+                key = (float(phi), float(omega), float(t_end), float(slope), float(m), float(ic),
+                       tuple(np.concatenate(pts).tolist()), tuple(cm_b.tolist()))
+            sol = _FALL_CACHE.get(key) if key else None
+            if sol is None:
+                sol = solve_ivp(rhs, (t0, t_end), [phi, omega], method='DOP853', rtol=1e-9, atol=1e-11,
+                                events=evs, dense_output=True)
+                if key:
+                    _FALL_CACHE[key] = sol
+                    if len(_FALL_CACHE) > 16:
+                        _FALL_CACHE.pop(next(iter(_FALL_CACHE)))
             t1 = float(sol.t[-1])
             grid = np.arange(np.ceil(t0 / dt) * dt, t1, dt)
             grid = grid[grid > t0]
