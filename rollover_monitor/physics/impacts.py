@@ -275,3 +275,54 @@ class RestitutionImpact:
             losses, rops = {self.loss_name: loss}, 0.0
         return ImpactOutcome(omega=np.float64(omega), losses=losses, rops_energy=rops,
                              velocity=(float(vx), float(vy)), separates=bool(un_after > 1e-3))
+
+
+def simultaneous_impulses(mass, inertia_cm, velocity, omega, contacts, normal, tangent, iterations=60):
+    """Impulses of several contact points at once (projected Gauss-Seidel, accumulated impulses).
+
+    `contacts`: list of (r, restitution, mu) with r = contact point - cm (world) and mu None for
+    sticking. Each point's normal impulse is >= 0 and brings its normal velocity to
+    -restitution times its approach velocity (if it was approaching), its tangential impulse
+    is bounded by mu times the normal one. Used when a point hits while another one is still
+    on the ground (the ROPS hits while the wheel face lies on the slope), so that the resting
+    contact takes its share of the impact instead of being pushed into the ground.
+    Returns (velocity, omega, impulses as [(p_n, p_t)]).
+    """
+    n = np.asarray(normal, float)
+    t = np.asarray(tangent, float)
+    v = np.asarray(velocity, float).copy()
+    w = float(omega)
+
+    def point_velocity(r):
+        return v + w * np.array([-r[1], r[0]])
+
+    target = []
+    for r, e, _ in contacts:
+        un = float(point_velocity(r) @ n)
+        target.append(-e * un if un < 0 else 0.0)
+    acc = [[0.0, 0.0] for _ in contacts]
+    for _ in range(iterations):
+        for i, (r, _e, mu) in enumerate(contacts):
+            rn, rt = cross(r, n), cross(r, t)
+            k_nn = 1 / mass + rn * rn / inertia_cm
+            k_tt = 1 / mass + rt * rt / inertia_cm
+            u = point_velocity(r)
+            # normal
+            dpn = (target[i] - float(u @ n)) / k_nn
+            pn_new = max(acc[i][0] + dpn, 0.0)
+            dpn = pn_new - acc[i][0]
+            acc[i][0] = pn_new
+            imp = dpn * n
+            v += imp / mass
+            w += cross(r, imp) / inertia_cm
+            # tangential
+            u = point_velocity(r)
+            dpt = -float(u @ t) / k_tt
+            limit = np.inf if mu is None else mu * acc[i][0]
+            pt_new = float(np.clip(acc[i][1] + dpt, -limit, limit))
+            dpt = pt_new - acc[i][1]
+            acc[i][1] = pt_new
+            imp = dpt * t
+            v += imp / mass
+            w += cross(r, imp) / inertia_cm
+    return (float(v[0]), float(v[1])), w, [tuple(a) for a in acc]

@@ -24,8 +24,8 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from rollover_monitor.physics.chain import G
-from rollover_monitor.physics.geometry import downhill, ground_normal, rotate
-from rollover_monitor.physics.impacts import FreeBodyContext, ImpactContext
+from rollover_monitor.physics.geometry import cross, downhill, ground_normal, rotate
+from rollover_monitor.physics.impacts import FreeBodyContext, ImpactContext, ImpactOutcome, simultaneous_impulses
 
 MAX_IMPACTS = 40
 _FALL_CACHE = {}   # first pivot phase (release -> first contact) by its inputs
@@ -74,6 +74,7 @@ def simulate_upset(model, slope: float, phi0: float, omega0: float = 0.0, t_end:
     mode, pivot_k, pivot_w = 'pivot', 0, np.zeros(2)
     c = pivot_w + np.array(rotate(cm_b - pts[0], phi))
     v = None
+    slide_speed = 0.0
 
     def record(tt, ph, ww, md):
         rows_t.extend(tt)
@@ -81,7 +82,9 @@ def simulate_upset(model, slope: float, phi0: float, omega0: float = 0.0, t_end:
         rows_w.extend(ww)
         rows_mode.extend([md] * len(tt))
 
-    while t0 < t_end - 1e-9 and len(impacts) < MAX_IMPACTS:
+    steps = 0
+    while t0 < t_end - 1e-9 and len(impacts) < MAX_IMPACTS and steps < 3 * MAX_IMPACTS:
+        steps += 1
         if mode == 'rest':
             record([t0, t_end], [phi, phi], [0.0, 0.0], 'rest')
             break
@@ -131,6 +134,80 @@ def simulate_upset(model, slope: float, phi0: float, omega0: float = 0.0, t_end:
             ctx = ImpactContext(mass=m, inertia_cm=ic, omega=np.float64(omega), arm_old=arm_old,
                                 arm_new=tuple(rotate(ctx_new, phi)), normal=tuple(n), tangent=tuple(tg))
             v = np.array(ctx.cm_velocity, float)
+        elif mode == 'slide':
+            k, anchor = pivot_k, pivot_w
+            mu = float(laws[k].mu)
+            r_b = cm_b - pts[k]
+
+            def slide_forces(y, r_b=r_b, mu=mu):
+                phi_, om_, sd = y[2], y[3], y[1]
+                r = np.array(rotate(r_b, phi_))                      # contact point -> cm
+                kr = np.array([-r[1], r[0]])
+                f_dir = n - mu * np.sign(sd) * tg
+                cc = cross(-r, f_dir)
+                den = m * cc * (kr @ n) / ic - 1.0
+                if abs(den) < 1e-3:        # singular (friction lock): no sliding solution
+                    return -1.0, 0.0, 0.0
+                nn = m * (gvec @ n + om_ ** 2 * (r @ n)) / den
+                alpha = nn * cc / ic
+                sdd = (m * (gvec @ tg) + m * om_ ** 2 * (r @ tg) + nn * (f_dir @ tg) - m * alpha * (kr @ tg)) / m
+                return nn, alpha, sdd
+
+            def rhs_s(_t, y):
+                _, alpha, sdd = slide_forces(y)
+                return [y[1], sdd, y[3], alpha]
+
+            def stick(_t, y):
+                return y[1]
+            stick.terminal, stick.direction = True, 0
+
+            def lift(_t, y):
+                return slide_forces(y)[0]
+            lift.terminal, lift.direction = True, -1
+            evs = [stick, lift]
+            others = [j for j in range(3) if j != k]
+            for j in others:
+                rel = pts[j] - pts[k]
+
+                def ev(_t, y, rel=rel):
+                    d = rotate(rel, y[2])
+                    return (anchor[0] + y[0] * tg[0] + d[0]) * n[0] + (anchor[1] + y[0] * tg[1] + d[1]) * n[1] + 1e-9
+                ev.terminal, ev.direction = True, -1
+                evs.append(ev)
+            y0 = [0.0, slide_speed, phi, omega]
+            if slide_forces(y0)[0] <= 0:   # the ground cannot hold the point: it leaves at once
+                mode = 'flight'
+                r = np.array(rotate(r_b, phi))
+                v = slide_speed * tg + omega * np.array([-r[1], r[0]])
+                c = anchor + r
+                continue
+            sol = solve_ivp(rhs_s, (t0, t_end), y0, method='DOP853', rtol=1e-8,
+                            atol=1e-10, events=evs, dense_output=True)
+            t1 = float(sol.t[-1])
+            grid = np.arange(np.ceil(t0 / dt) * dt, t1, dt)
+            grid = grid[grid > t0]
+            ys = sol.sol(grid) if len(grid) else np.zeros((4, 0))
+            record([t0] + list(grid) + [t1], [phi] + list(ys[2]) + [float(sol.y[2, -1])],
+                   [omega] + list(ys[3]) + [float(sol.y[3, -1])], 'slide')
+            yend = sol.y[:, -1]
+            phi, omega, t0 = float(yend[2]), float(yend[3]), t1
+            if sol.status != 1:
+                break
+            which = next(i for i, te in enumerate(sol.t_events) if len(te))
+            p_k = anchor + yend[0] * tg
+            r = np.array(rotate(r_b, phi))
+            c = p_k + r
+            v = yend[1] * tg + omega * np.array([-r[1], r[0]])
+            if which == 0:          # the sliding point stops: it sticks, the body pivots about it
+                mode, pivot_w = 'pivot', p_k
+                continue
+            if which == 1:          # the contact force would pull: the body lifts off
+                mode = 'flight'
+                continue
+            hit = others[which - 2]
+            ctx = FreeBodyContext(mass=m, inertia_cm=ic, omega=np.float64(omega), arm_old=(0.0, 0.0),
+                                  arm_new=tuple(rotate(cm_b - pts[hit], phi)), normal=tuple(n),
+                                  tangent=tuple(tg), velocity=tuple(v))
         else:   # flight
             def state(tau):
                 return c + v * tau + 0.5 * gvec * tau * tau, phi + omega * tau
@@ -167,9 +244,29 @@ def simulate_upset(model, slope: float, phi0: float, omega0: float = 0.0, t_end:
         omega = float(out.omega)
         arm_new = np.array(ctx.arm_new)
         hit_w = c - arm_new
+        resting = _pushed_in(pts, cm_b, c, phi, out, hit, n, heights(c, phi), ctx)
+        if resting and hasattr(laws[hit], 'restitution'):
+            # another point lies on the ground and this impact would push it in: solve both at once
+            law = laws[hit]
+            contacts = [(tuple(-arm_new), float(law.restitution), law.mu)]
+            contacts += [(tuple(rotate(pts[j] - cm_b, phi)), 0.0, None) for j in resting]
+            vel, omega, _ = simultaneous_impulses(m, ic, ctx.cm_velocity, float(ctx.omega), contacts, n, tg)
+            ke_after_all = 0.5 * m * (vel[0] ** 2 + vel[1] ** 2) + 0.5 * ic * omega ** 2
+            loss = max(ke_before - ke_after_all, 0.0)
+            u_hit = np.array(vel) + omega * np.array([arm_new[1], -arm_new[0]])
+            out = ImpactOutcome(omega=np.float64(omega), losses={law.loss_name: loss},
+                                rops_energy=loss if law.loss_name == 'rops' else 0.0, velocity=vel,
+                                separates=bool(u_hit @ n > SEPARATION_SPEED))
         if out.velocity is not None and out.separates:
             v = np.array(out.velocity, float)
             mode = 'flight'
+            ke_after = 0.5 * m * float(v @ v) + 0.5 * ic * omega ** 2
+        elif out.velocity is not None and getattr(laws[hit], 'mu', None) is not None and \
+                abs(_tangential(out, arm_new, tg)) > SEPARATION_SPEED:
+            # the point slides on: the body moves with the point on the ground under Coulomb friction
+            v = np.array(out.velocity, float)
+            mode, pivot_k, pivot_w = 'slide', hit, hit_w
+            slide_speed = _tangential(out, arm_new, tg)
             ke_after = 0.5 * m * float(v @ v) + 0.5 * ic * omega ** 2
         else:
             mode, pivot_k, pivot_w = 'pivot', hit, hit_w
@@ -190,3 +287,30 @@ def simulate_upset(model, slope: float, phi0: float, omega0: float = 0.0, t_end:
                     mode=np.array(rows_mode), impacts=impacts,
                     e_rops=first_rops['rops_energy'] if first_rops else 0.0,
                     tyre_loss=sum(first_wheel['losses'].values()) if first_wheel else 0.0)
+
+
+def _pushed_in(pts, cm_b, c, phi, out, hit, n, h, ctx):
+    """Points other than `hit` lying on the ground that the impact's outcome drives into it."""
+    if out.velocity is not None:
+        v = np.asarray(out.velocity, float)
+    else:   # a pivot law: rotation about the hit point
+        arm = np.asarray(ctx.arm_new, float)
+        v = np.array([-out.omega * arm[1], out.omega * arm[0]])
+    w = float(out.omega)
+    res = []
+    for j in range(3):
+        if j == hit or abs(h[j]) > 1e-6:
+            continue
+        r = np.array(rotate(pts[j] - cm_b, phi))
+        u = v + w * np.array([-r[1], r[0]])
+        if u @ n < -1e-6:
+            res.append(j)
+    return res
+
+
+def _tangential(out, arm_new, tg):
+    """Velocity of the contact point along the ground after an impact (positive downhill)."""
+    v = np.asarray(out.velocity, float)
+    r = -np.asarray(arm_new, float)     # cm -> contact point
+    u = v + float(out.omega) * np.array([-r[1], r[0]])
+    return float(u @ tg)
