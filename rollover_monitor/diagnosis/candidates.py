@@ -63,9 +63,9 @@ CANDIDATES = (
               'mu >= 1.59 sticks (= base)',
               'the ROPS slid on the ground instead of pivoting'),
     Candidate('ground_absorption', 'physics',
-              (Param('duration_s', 0.0, 0.0, 0.12, 0.02, 0.03, 's', cheap=True, relevant=0.015),),
+              (Param('duration_s', 0.0, 0.0, 0.12, 0.02, 0.03, 's', cheap=True, relevant=0.008),),
               'soft ground under the ROPS yields during E: the ROPS impact lasts duration_s instead of '
-              'being instantaneous (its energy split with the ROPS is not observable from an IMU)',
+              'being instantaneous: the roll rate relaxes into the rigid post-impact motion with this time constant (the energy split ground/ROPS is not observable from an IMU)',
               'the ground yielded under the ROPS and spread the ROPS impact over time'),
     Candidate('rops_springback', 'physics',
               (Param('restitution', 0.0, 0.0, 0.98, 0.1, 0.3, relevant=0.1),),

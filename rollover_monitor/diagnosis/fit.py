@@ -25,11 +25,12 @@ from rollover_monitor.diagnosis.candidates import BY_NAME, NUISANCE
 from rollover_monitor.diagnosis.prediction import PHYSICS_KEYS, fine_rate, measured, run_physics
 
 BIN_S = 0.005          # s, bin width of the roll-rate comparison (or one sample if slower)
-POST_S = 0.35          # s compared after the last detected impact
+POST_S = 0.2           # s compared after the ROPS impact (the flight or rotation that follows)
 PRE_S = 1.0            # s of still data compared before the release
-FLOOR_ABS = 0.02       # rad/s
-FLOOR_REL = 0.03       # of |w|
-FLOOR_TIME = 0.003     # s: timing tolerance of a soft contact against the rigid model
+FLOOR_ABS = 0.01       # rad/s
+FLOOR_REL = 0.02       # of |w|
+FLOOR_TIME = 0.002     # s: timing tolerance of a soft contact against the rigid model
+STILL_FLOOR = 1e-4     # rad/s: the held machine does not move
 TIMING_TOL = 0.003     # s, added to the sample period for the impact-time residuals
 TILT_TOL = np.radians(0.3)   # rad: mount alignment and contact-geometry tolerance of the still tilt
 MAX_NFEV = 100
@@ -87,6 +88,8 @@ class Problem:
         ws = uniform_filter1d(w, n10, mode='nearest')
         dw = np.abs(np.gradient(ws, self.ts))
         floor = FLOOR_ABS + FLOOR_REL * np.abs(self._bin(ws)) + FLOOR_TIME * self._bin(dw)
+        # while the machine is held still the model (w = 0) is exact: noise only
+        floor[self.t_bins <= events.still[1]] = STILL_FLOOR
         self.sigma_bins = np.sqrt(sig_g ** 2 / self.cnt[keep] + floor ** 2)
         self.sigma_gyro = sig_g
         # impact times seen by the accelerometer

@@ -61,7 +61,7 @@ def model_of(tractor, values) -> RolloverModel:
     ke = values.get('tyre_elasticity.ke', 0.0)
     wheel = ElasticTyreImpact(ke=ke) if ke > 0 else HardImpact()
     rops = RestitutionImpact(restitution=values.get('rops_springback.restitution', 0.0),
-                             mu=values.get('rops_sliding.mu'), loss_name='rops', name='rops')
+                             mu=values.get('rops_sliding.mu'), loss_name='rops', convex=True, name='rops')
     return RolloverModel(tr, wheel, rops)
 
 
@@ -92,17 +92,14 @@ def fine_rate(phys: Physics, values, t_data0, t_data1):
     w[tm < 0] = 0.0
     dur = values.get('ground_absorption.duration_s', 0.0)
     if dur > 0 and phys.t_e is not None:
-        # Soft ground: the ROPS impact takes `dur`; the roll rate blends from the value at
-        # contact into the post-impact motion, which is delayed by half the impact.
+        # Soft ground: the soil under the ROPS yields and stops it gradually; the roll rate
+        # relaxes from its value at contact into the rigid post-impact motion with the time
+        # constant `dur` (a damped, yielding support: first-order decay of the excess rate).
         i_e = int(np.searchsorted(phys.t, phys.t_e))
         w_before = phys.omega[i_e]
-        s = (tm - phys.t_e) / dur
-        ramp = (s >= 0) & (s < 1)
-        blend = 0.5 - 0.5 * np.cos(np.pi * s[ramp])
-        post = np.interp(tm[ramp] - 0.5 * dur, phys.t, phys.omega)
-        w[ramp] = (1 - blend) * w_before + blend * post
-        late = s >= 1
-        w[late] = np.interp(tm[late] - 0.5 * dur, phys.t, phys.omega, right=phys.omega[-1])
+        w_after = phys.omega[min(i_e + 1, len(phys.omega) - 1)]
+        late = tm >= phys.t_e
+        w[late] = w[late] + (w_before - w_after) * np.exp(-(tm[late] - phys.t_e) / dur)
     sig = values['contact_s'] / FINE_DT
     if sig > 0.3:
         w = gaussian_filter1d(w, sig, mode='nearest')

@@ -230,12 +230,17 @@ class RestitutionImpact:
     back (E). The kinetic energy lost is booked as `loss_name` ('tyres' or 'rops'; ROPS
     losses split with the ground by `ground_absorption`, eq. 5.38). With restitution 0 and
     mu None it equals `HardImpact`; with restitution 0 and a finite mu, `SlidingRopsImpact`.
+
+    `convex=True` takes the convex relaxation of Coulomb's law (Anitescu) used by MuJoCo and
+    other optimisation-based simulators: a sliding point leaves the ground with a normal speed
+    of mu times its slip speed instead of none, so a sliding ROPS skips off the slope.
     """
 
     restitution: float = 0.0
     mu: float | None = None
     loss_name: str = 'rops'
     ground_absorption: float = 0.0
+    convex: bool = False
     name: str = 'restitution'
 
     def apply(self, ctx: ImpactContext) -> ImpactOutcome:
@@ -258,8 +263,17 @@ class RestitutionImpact:
         pt = (-ut * k_nn - dn * k_nt) / det
         if self.mu is not None and abs(pt) > self.mu * pn:
             direction = np.sign(pt)
-            pn = dn / (k_nn + k_nt * direction * self.mu)
-            pt = direction * self.mu * pn
+            mu = self.mu
+            if self.convex:
+                # convex relaxation: a sliding point leaves with normal speed mu * |slip speed|;
+                # the slip runs against the friction impulse: u_t' = -direction * |u_t'|
+                a = k_nn + k_nt * direction * mu
+                b = k_nt + k_tt * direction * mu
+                pn = -(un * (1 + e) + mu * direction * ut) / (a + mu * direction * b)
+                pn = max(pn, dn / a)
+            else:
+                pn = dn / (k_nn + k_nt * direction * mu)
+            pt = direction * mu * pn
         px, py = pn * n[0] + pt * t[0], pn * n[1] + pt * t[1]
         vx, vy = v[0] + px / m, v[1] + py / m
         omega = w + cross(r, (px, py)) / Ic
