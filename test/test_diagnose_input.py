@@ -46,7 +46,8 @@ def test_wrong_columns(tmp_path):
 
 def test_nan_run(tmp_path):
     rows = _null_rows()
-    rows[3000:3040, 1] = np.nan        # 80 ms of missing gyro_x at 500 Hz
+    i = len(rows) // 2
+    rows[i:i + 40, 1] = np.nan         # 80 ms of missing gyro_x at 500 Hz
     f = _write(tmp_path / 'nan.csv', rows)
     _check_one_line_error(run(f, '--out', tmp_path / 'o'), 'gyro_x', 'non-finite')
 

@@ -27,9 +27,9 @@ from rollover_monitor.diagnosis.prediction import PHYSICS_KEYS, fine_rate, measu
 BIN_S = 0.005          # s, bin width of the roll-rate comparison (or one sample if slower)
 POST_S = 0.2           # s compared after the ROPS impact (the flight or rotation that follows)
 PRE_S = 1.0            # s of still data compared before the release
-FLOOR_ABS = 0.01       # rad/s
-FLOOR_REL = 0.02       # of |w|
-FLOOR_TIME = 0.002     # s: timing tolerance of a soft contact against the rigid model
+FLOOR_ABS = 0.02       # rad/s
+FLOOR_REL = 0.03       # of |w|
+FLOOR_TIME = 0.003     # s: timing tolerance of a soft contact against the rigid model
 STILL_FLOOR = 1e-4     # rad/s: the held machine does not move
 TIMING_TOL = 0.003     # s, added to the sample period for the impact-time residuals
 TILT_TOL = np.radians(0.3)   # rad: mount alignment and contact-geometry tolerance of the still tilt

@@ -18,6 +18,7 @@ from rollover_monitor.diagnosis.selection import select
 PAIR_SCREEN_NFEV = 8     # every pair: a short fit from its singles' optima
 PAIR_NFEV = 30           # the most promising pairs: fitted to convergence
 PAIR_REFINE = 6
+BASE_RESTARTS = 3
 _PROBLEM = None
 
 
@@ -66,6 +67,18 @@ def diagnose(rec, tractor, slope_deg, workers=None):
     try:
         for n, r in zip(names, mapper(_fit_single, [(n, nuis) for n in names])):
             fits[(n,)] = r
+        # The base is nested in every single: if a single found better nuisance values (its
+        # effect near its base value), refit the base from there, so that no effect gets credit
+        # for a better-aligned release.
+        for n in sorted(fits, key=lambda n: fits[n].chi2)[:BASE_RESTARTS]:
+            start = {p.name: fits[n].values[p.name] for p in NUISANCE if p.name in fits[n].values}
+            b2 = fit(problem, (), start=start)
+            if b2.chi2 < base.chi2:
+                base = b2
+        nuis = {p.name: base.values[p.name] for p in NUISANCE}
+        for n in names:
+            if fits[(n,)].chi2 > base.chi2:
+                fits[(n,)] = _padded(problem, (n,), base)
         jobs = []
         for a, b in itertools.combinations(names, 2):
             fa, fb = fits[(a,)], fits[(b,)]
@@ -80,6 +93,18 @@ def diagnose(rec, tractor, slope_deg, workers=None):
         for (pair, _, _), r in zip(refine, mapper(_fit_pair, refine)):
             if r.chi2 <= fits[pair].chi2:
                 fits[pair] = r
+        # a single can be stuck where a pair found its own effect (the partner at its base
+        # value): refit such singles from there
+        again = []
+        for n in names:
+            starts = [f for pn, f in fits.items() if len(pn) == 2 and n in pn and f.chi2 < fits[(n,)].chi2 - 1e-6]
+            if starts:
+                best = min(starts, key=lambda f: f.chi2)
+                v = {k: x for k, x in best.values.items() if '.' not in k or k.startswith(n + '.')}
+                again.append(((n,), v, PAIR_NFEV))
+        for (single, _, _), r in zip(again, mapper(_fit_pair, again)):
+            if r.chi2 < fits[single].chi2:
+                fits[single] = r
     finally:
         if pool is not None:
             pool.shutdown()
@@ -87,13 +112,13 @@ def diagnose(rec, tractor, slope_deg, workers=None):
     for pair in [n for n in fits if len(n) == 2]:
         for s in pair:
             if fits[(s,)].chi2 < fits[pair].chi2 - 1e-9:
-                fits[pair] = _as_pair(problem, pair, fits[(s,)])
+                fits[pair] = _padded(problem, pair, fits[(s,)])
     sel = select(base, fits)
     return problem, base, fits, sel
 
 
-def _as_pair(problem, pair, single):
-    """A pair evaluated at its better single's optimum (the other effect at its base value)."""
+def _padded(problem, pair, single):
+    """A bigger model evaluated at a sub-model's optimum (the other effects at their base values)."""
     from rollover_monitor.diagnosis.fit import FitResult, param_specs
     import numpy as np
     specs = param_specs(pair)
@@ -104,6 +129,9 @@ def _as_pair(problem, pair, single):
     keys = [kk for kk, _ in specs]
     unc = {kk: single.uncertainties.get(kk, np.inf) for kk in keys}
     corr = np.eye(k)
+    for kk in keys:
+        if kk not in single.uncertainties:
+            unc[kk] = np.inf
     return FitResult(names=pair, values=v, uncertainties=unc, correlation=corr, keys=keys,
                      chi2=single.chi2, n=single.n, k=k, bic=single.chi2 + k * np.log(single.n),
                      residuals=single.residuals, success=single.success, nfev=0)
