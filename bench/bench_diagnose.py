@@ -1,4 +1,5 @@
-"""Benchmark: wall-clock and CPU seconds of `diagnose` per recording of the concealed set.
+"""Benchmark: wall-clock and CPU seconds of `diagnose` per recording of the concealed set, and
+the confusion table of what it named against the truth files.
 
 Runs the whole diagnosis (events, base fit, 12 single and 66 pair fits, selection, report,
 plots) in this process, as the CLI does, with the default worker pool (up to 2 processes),
@@ -38,6 +39,7 @@ def main_bench(argv=None) -> int:
     args = ap.parse_args(argv)
     cases = args.cases or sorted(p.name[:-len('.truth.json')] for p in CONCEALED.glob('*.truth.json'))
     walls = []
+    rows = []
     print(f'diagnose per recording ({os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at start)')
     for case in cases:
         truth = json.loads((CONCEALED / f'{case}.truth.json').read_text())
@@ -54,9 +56,35 @@ def main_bench(argv=None) -> int:
                 finally:
                     sys.stdout = stdout
             wall, cpu = time.perf_counter() - t0, _cpu() - c0
+            doc = json.loads((Path(out) / 'diagnosis.json').read_text()) if rc == 0 else None
         walls.append(wall)
-        print(f'  {case:18s} {truth["rate_hz"]:5d} Hz  {wall:6.1f} s wall  {cpu:6.1f} s cpu  exit {rc}')
+        named = sorted(e['name'] for e in doc['effects']) if doc else ['(exit %d)' % rc]
+        rows.append((case, sorted(truth['effects']), named, doc))
+        print(f'  {case:18s} {truth["rate_hz"]:5d} Hz  {wall:6.1f} s wall  {cpu:6.1f} s cpu  exit {rc}', flush=True)
     print(f'median {statistics.median(walls):.1f} s, max {max(walls):.1f} s per recording (target < 30 s)')
+    print()
+    print('| case | hidden effects | named | ambiguous | residual before -> after | E_ROPS base -> fitted (truth) |')
+    print('|---|---|---|---|---|---|')
+    for case, want, got, doc in rows:
+        t = json.loads((CONCEALED / f'{case}.truth.json').read_text())
+        res = f'{doc["residual"]["before"]:.2f} -> {doc["residual"]["after"]:.2f}' if doc else ''
+        e = (f'{doc["rops_energy_J"]["base"]:.0f} -> {doc["rops_energy_J"]["fitted"]:.0f} J ({t["e_rops_J"]:.0f} J)'
+             if doc else '')
+        amb = ', '.join(doc['ambiguous']) if doc and doc['ambiguous'] else '-'
+        print(f'| {case} | {", ".join(want) or "none"} | {", ".join(got) or "none"} | {amb} | {res} | {e} |')
+    names = sorted({n for _, w, g, _ in rows for n in w + g if not n.startswith('(')})
+    print()
+    print('| effect | present and named | present, not named | named, not present |')
+    print('|---|---:|---:|---:|')
+    for n in names:
+        tp = sum(n in w and n in g for _, w, g, _ in rows)
+        fn = sum(n in w and n not in g for _, w, g, _ in rows)
+        fp = sum(n not in w and n in g for _, w, g, _ in rows)
+        print(f'| {n} | {tp} | {fn} | {fp} |')
+    nulls = [g for c, w, g, _ in rows if not w]
+    print(f'| (no effect) | {sum(not g for g in nulls)} of {len(nulls)} null case(s) with nothing named | | |')
+    exact = sum(w == g for _, w, g, _ in rows)
+    print(f'\n{exact} of {len(rows)} recordings named exactly their hidden effects')
     return 0
 
 

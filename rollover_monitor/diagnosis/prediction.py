@@ -22,7 +22,7 @@ from rollover_monitor.physics.upset import simulate_upset
 SIM_DT = 0.004      # s, output step of simulate(); impacts are located exactly whatever the step
 FINE_DT = 0.0005    # s, grid of the smoothed prediction
 
-PHYSICS_KEYS = ('tyre_elasticity.ke', 'rops_sliding.mu', 'rops_springback.restitution',
+PHYSICS_KEYS = ('tyre_elasticity.ke', 'tyre_elasticity.bulge_m', 'rops_sliding.mu', 'rops_springback.restitution',
                 'initial_velocity.omega0', 'slope_offset.delta_slope_deg', 'cm_height.delta_m',
                 'roll_inertia.factor', 'mass.factor', 'ln_delta', 'release_rate')
 
@@ -48,10 +48,13 @@ def tractor_of(tractor, values):
     dh = values.get('cm_height.delta_m', 0.0)
     fi = values.get('roll_inertia.factor', 1.0)
     fm = values.get('mass.factor', 1.0)
-    if dh == 0.0 and fi == 1.0 and fm == 1.0:
+    bulge = values.get('tyre_elasticity.bulge_m', 0.0)
+    if dh == 0.0 and fi == 1.0 and fm == 1.0 and bulge == 0.0:
         return tractor
     cm = np.array([tractor.cm[0], tractor.cm[1] + dh])
-    return replace(tractor, cm=cm, cm_height=tractor.cm_height + dh,
+    # the deflected sidewall touches the slope outside the wheel face (Table 6.1 x points inward)
+    p2 = np.array([tractor.upper_wheel_edge[0] - bulge, tractor.upper_wheel_edge[1]])
+    return replace(tractor, cm=cm, cm_height=tractor.cm_height + dh, upper_wheel_edge=p2,
                    roll_inertia_cm=tractor.roll_inertia_cm * fi, mass=tractor.mass * fm)
 
 

@@ -122,7 +122,7 @@ def _fmt_value(name, values, unc):
     return s
 
 
-def sentence(verdict, effects, ambiguous, e_base, e_fit, chi_before, chi_after):
+def sentence(verdict, effects, ambiguous, e_base, e_fit, chi_before, chi_after, e_alt=()):
     if verdict != 'mismatch':
         s = (f'The inelastic base model matches the recording within the sensor noise and the stated '
              f'model tolerance: no significant mismatch; ROPS energy {e_base:.0f} J.')
@@ -133,7 +133,11 @@ def sentence(verdict, effects, ambiguous, e_base, e_fit, chi_before, chi_after):
                for e in effects]
     s = '; '.join(phrases) if phrases else 'the base model misses the recording, but no single explanation stands out'
     s = s[0].upper() + s[1:]
-    s += f'; the ROPS energy goes from {e_base:.0f} J to {e_fit:.0f} J'
+    if e_alt:
+        lo, hi = min(e_fit, *e_alt), max(e_fit, *e_alt)
+        s += f'; the ROPS energy goes from {e_base:.0f} J to {lo:.0f}-{hi:.0f} J depending on the explanation'
+    else:
+        s += f'; the ROPS energy goes from {e_base:.0f} J to {e_fit:.0f} J'
     s += f'; the residual falls from {chi_before:.2f} to {chi_after:.2f} times the tolerance'
     if ambiguous:
         s += f' (not identifiable apart, not named: {", ".join(ambiguous)})'
@@ -151,7 +155,9 @@ def build(problem, base, fits, sel, base_phys, fit_phys, rec, tractor_file, slop
     rms_after = _rms(best.residuals[:n_b])
     ev = problem.ev
     e_base, e_fit = base_phys.e_rops, fit_phys.e_rops
-    text = sentence(verdict, effects, sel.ambiguous, e_base, e_fit, rms_before, rms_after)
+    alt_models = [a for a in sel.alternatives if a in fits]
+    e_alt = [problem.physics(fits[a].values).e_rops for a in alt_models]
+    text = sentence(verdict, effects, sel.ambiguous, e_base, e_fit, rms_before, rms_after, e_alt)
     ranking = sorted(fits, key=lambda n: fits[n].bic)
     doc = {
         'schema_version': SCHEMA_VERSION,
@@ -160,7 +166,8 @@ def build(problem, base, fits, sel, base_phys, fit_phys, rec, tractor_file, slop
         'effects': effects,
         'ambiguous': sel.ambiguous,
         'sentence': text,
-        'rops_energy_J': {'base': round(e_base, 1), 'fitted': round(e_fit, 1)},
+        'rops_energy_J': {'base': round(e_base, 1), 'fitted': round(e_fit, 1),
+                          'alternatives': [{'model': list(a), 'e_rops': round(e, 1)} for a, e in zip(alt_models, e_alt)]},
         'tyre_loss_J': {'base': round(base_phys.tyre_loss, 1), 'fitted': round(fit_phys.tyre_loss, 1)},
         'residual': {
             'unit': 'RMS of the roll-rate residual divided by (noise + model tolerance); 1 = at the tolerance',

@@ -10,9 +10,9 @@ import itertools
 import os
 from concurrent.futures import ProcessPoolExecutor
 
-from rollover_monitor.diagnosis.candidates import CANDIDATES
+from rollover_monitor.diagnosis.candidates import BY_NAME, CANDIDATES
 from rollover_monitor.diagnosis.events import find_events
-from rollover_monitor.diagnosis.fit import NUISANCE, Problem, fit, scan_start
+from rollover_monitor.diagnosis.fit import NUISANCE, Problem, chi2_at, fit, scan_start
 from rollover_monitor.diagnosis.selection import select
 
 PAIR_SCREEN_NFEV = 8     # every pair: a short fit from its singles' optima
@@ -34,8 +34,30 @@ def _fit_single(args):
 
 
 def _fit_pair(args):
-    names, start, nfev = args
+    names, start, nfev = args[:3]
+    if len(args) > 3 and args[3]:
+        start = _pair_scan(names, start)
     return fit(_PROBLEM, names, start=start, max_nfev=nfev)
+
+
+def _pair_scan(names, start):
+    """Best start of a pair of model effects: its singles' optima or a coarse joint grid."""
+    axes = []
+    for n in names:
+        for p in BY_NAME[n].params:
+            k = f'{n}.{p.name}'
+            if BY_NAME[n].kind != 'sensor' and not p.cheap:
+                r = p.upper - p.lower
+                axes.append((k, sorted({start.get(k, p.start), p.lower + 0.25 * r, p.lower + 0.5 * r,
+                                        p.lower + 0.75 * r})))
+    best = chi2_at(_PROBLEM, names, start)
+    for combo in itertools.product(*[g for _, g in axes]):
+        v = dict(start)
+        v.update({k: float(x) for (k, _), x in zip(axes, combo)})
+        c2 = chi2_at(_PROBLEM, names, v)
+        if c2[0] < best[0]:
+            best = c2
+    return best[1]
 
 
 def _pad(names, values, base_values):
@@ -84,12 +106,13 @@ def diagnose(rec, tractor, slope_deg, workers=None):
             fa, fb = fits[(a,)], fits[(b,)]
             first, second = (fa, fb) if fa.chi2 <= fb.chi2 else (fb, fa)
             s1 = _pad((a, b), {**first.values, **{k: v for k, v in second.values.items() if '.' in k}}, nuis)
-            jobs.append(((a, b), s1, PAIR_SCREEN_NFEV))
-        for (pair, _, _), r in zip(jobs, mapper(_fit_pair, jobs)):
+            joint = BY_NAME[a].kind != 'sensor' and BY_NAME[b].kind != 'sensor'
+            jobs.append(((a, b), s1, PAIR_SCREEN_NFEV, joint))
+        for (pair, *_), r in zip(jobs, mapper(_fit_pair, jobs)):
             fits[pair] = r
         # refine the pairs that could matter: the best by the screening BIC
         top = sorted((j for j in jobs), key=lambda j: fits[j[0]].bic)[:PAIR_REFINE]
-        refine = [(pair, fits[pair].values, PAIR_NFEV) for pair, _, _ in top]
+        refine = [(j[0], fits[j[0]].values, PAIR_NFEV) for j in top]
         for (pair, _, _), r in zip(refine, mapper(_fit_pair, refine)):
             if r.chi2 <= fits[pair].chi2:
                 fits[pair] = r

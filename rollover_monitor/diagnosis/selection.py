@@ -37,6 +37,7 @@ class Selection:
     ambiguous: list                    # effects that cannot be told apart from another explanation
     reasons: list = field(default_factory=list)
     delta_bic: float = 0.0             # base BIC - chosen BIC
+    alternatives: list = field(default_factory=list)   # models within DELTA_BIC naming other effects
 
 
 def _effect_keys(fit, name):
@@ -44,19 +45,22 @@ def _effect_keys(fit, name):
 
 
 def irrelevant(fit):
-    """Effects of a fit that fail rule 5, with the reason."""
+    """Effects of a fit that fail rule 5 (no parameter both significant and relevant), with the reason."""
     out = []
     for e in fit.names:
+        why = []
         for p in BY_NAME[e].params:
             k = f'{e}.{p.name}'
             d = abs(fit.values[k] - p.base)
             sd = fit.uncertainties.get(k, np.nan)
             z = d / sd if sd and np.isfinite(sd) and sd > 0 else (np.inf if d > 0 else 0.0)
             if z < Z_MIN:
-                out.append((e, f'{k} = {fit.values[k]:.4g} is within {Z_MIN:g} standard errors of its base'))
+                why.append(f'{k} = {fit.values[k]:.4g} is within {Z_MIN:g} standard errors of its base')
             elif d < p.relevant:
-                out.append((e, f'{k} = {fit.values[k]:.4g} differs from its base {p.base:g} by less than '
-                               f'the relevant size {p.relevant:g}'))
+                why.append(f'{k} = {fit.values[k]:.4g} differs from its base {p.base:g} by less than '
+                           f'the relevant size {p.relevant:g}')
+        if len(why) == len(BY_NAME[e].params):
+            out.append((e, why[0]))
     return out
 
 
@@ -96,6 +100,7 @@ def select(base, fits: dict) -> Selection:
     fc = fits[chosen]
     named = list(chosen)
     ambiguous = []
+    alternatives = []
     # rule 3: close alternatives naming other effects
     for n, f in fits.items():
         if n == chosen or f.bic - fc.bic >= DELTA_BIC:
@@ -104,9 +109,10 @@ def select(base, fits: dict) -> Selection:
             continue      # a subset of the chosen model would already have been chosen
         if len(n) > len(chosen) and set(chosen) <= set(n):
             continue      # a superset adds a parameter that does not pay for itself
-        for e in set(chosen) ^ set(n):
+        for e in sorted(set(chosen) ^ set(n)):
             if e not in ambiguous:
                 ambiguous.append(e)
+        alternatives.append(n)
         reasons.append(f'{" + ".join(n)} explains the recording almost as well '
                        f'(BIC {f.bic - fc.bic:+.1f})')
     # rule 4: identifiability within the chosen model
@@ -123,4 +129,4 @@ def select(base, fits: dict) -> Selection:
                         reasons.append(f'{ka} and {kb} are correlated (r = {r:.2f}): not identifiable apart')
                         ambiguous += [e for e in (a, b) if e not in ambiguous]
     named = [e for e in named if e not in ambiguous]
-    return Selection(chosen, named, ambiguous, reasons, float(base.bic - fc.bic))
+    return Selection(chosen, named, ambiguous, reasons, float(base.bic - fc.bic), alternatives)
