@@ -19,6 +19,7 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.ndimage import uniform_filter1d
 from scipy.optimize import least_squares
 
 from rollover_monitor.diagnosis.candidates import BY_NAME, NUISANCE
@@ -34,7 +35,7 @@ STILL_FLOOR = 1e-4     # rad/s: the held machine does not move
 TIMING_TOL = 0.003     # s, added to the sample period for the impact-time residuals
 TILT_TOL = np.radians(0.3)   # rad: mount alignment and contact-geometry tolerance of the still tilt
 MAX_NFEV = 100
-GRID_POINTS = 6
+GRID_POINTS = 12
 U0 = 100.0
 DIFF_STEP = 1e-5
 
@@ -84,7 +85,6 @@ class Problem:
         sig_g = events.gyro_sigma[0]
         # data-based floor: smoothed |w| and |dw/dt| of the recording, binned
         n10 = max(int(round(0.01 * rec.rate)), 1)
-        from scipy.ndimage import uniform_filter1d
         ws = uniform_filter1d(w, n10, mode='nearest')
         dw = np.abs(np.gradient(ws, self.ts))
         floor = FLOOR_ABS + FLOOR_REL * np.abs(self._bin(ws)) + FLOOR_TIME * self._bin(dw)
@@ -142,9 +142,7 @@ class Problem:
             tm = values['t_release_abs'] + tm + (0.5 * dur if label == 'E' else 0.0)
             tr.append(float(np.clip((tm - tt) / sig, -50, 50)))
         r.append(np.array(tr))
-        top = float(phys.phi0 - np.exp(values['ln_delta']))
         r.append(np.array([(phys.phi0 - self.ev.tilt) / self.sigma_tilt]))
-        del top
         return np.concatenate(r)
 
 

@@ -2,15 +2,12 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import brentq
 
 from rollover_monitor.diagnosis.candidates import BY_NAME
 from rollover_monitor.diagnosis.events import IMPACT_HALF_WIDTH_S
+from rollover_monitor.diagnosis.motion import kinetic_energy, roll_angle
 from rollover_monitor.diagnosis.fit import FLOOR_ABS, FLOOR_REL, FLOOR_TIME, TILT_TOL, TIMING_TOL
 from rollover_monitor.diagnosis.selection import DELTA_BIC, MAX_CORRELATION, Z_MIN
-from rollover_monitor.physics.chain import energy_chain
-from rollover_monitor.physics.impacts import ElasticTyreImpact
-from rollover_monitor.physics.model import RolloverModel
 
 SCHEMA_VERSION = 1
 
@@ -51,7 +48,7 @@ def impact_table(problem, base_phys, fit_phys, base_fit, best_fit):
         row = {'impact': label, 't_s': round(t_data, 4),
                'data': {'rate_before_rad_s': _r(wb), 'rate_after_rad_s': _r(wa),
                         'rate_jump_rad_s': _r(wa - wb if wa is not None and wb is not None else None),
-                        'energy_step_J': _r(0.5 * inertia[k] * wb ** 2 - 0.5 * inertia[k + 1] * wa ** 2
+                        'energy_step_J': _r(kinetic_energy(wb, inertia[k]) - kinetic_energy(wa, inertia[k + 1])
                                             if wa is not None and wb is not None else None, 1)}}
         for tag, phys, f in (('base', base_phys, base_fit), ('fitted', fit_phys, best_fit)):
             ev = next((e for e in phys.events if e['point'] == ('P2' if label == 'C' else 'P3')), None)
@@ -68,22 +65,15 @@ def impact_table(problem, base_phys, fit_phys, base_fit, best_fit):
     return rows
 
 
+def _roll_at(problem, times):
+    """Roll angle (deg) of the recording at given times: tilt at rest plus the integrated gyro."""
+    i0 = int(np.searchsorted(problem.ts, problem.ev.still[1]))
+    phi = roll_angle(problem.ts, problem.w_data, problem.ev.tilt, min(i0, len(problem.ts) - 1))
+    return [None if t is None else round(float(np.degrees(np.interp(t, problem.ts, phi))), 2) for t in times]
+
+
 def _r(x, nd=3):
     return None if x is None else round(float(x), nd)
-
-
-def ke_equivalent(tractor, slope, tyre_loss):
-    """Chapter-6 ke of ElasticTyreImpact that gives the same wheel-impact loss (energy_chain)."""
-    model = RolloverModel(tractor, ElasticTyreImpact(ke=0.0))
-
-    def f(ke):
-        return float(energy_chain(model.with_laws(ElasticTyreImpact(ke=ke)), slope).tyre_loss) - tyre_loss
-    try:
-        if f(0.0) * f(1.0) > 0:
-            return None
-        return float(brentq(f, 0.0, 1.0, xtol=1e-6))
-    except ValueError:
-        return None
 
 
 def effect_entries(problem, fit_result, names, base_fit, fits, fit_phys):
@@ -112,8 +102,6 @@ def effect_entries(problem, fit_result, names, base_fit, fits, fit_phys):
 def _fmt_value(name, values, unc):
     parts = []
     for k, v in values.items():
-        if k == 'ke_equivalent':
-            continue
         u = unc.get(k)
         parts.append(f'{k.replace("_", " ")} {v:.3g} ± {u:.2g}' if u is not None and np.isfinite(u) else f'{k} {v:.3g}')
     s = ', '.join(parts)
@@ -192,6 +180,7 @@ def build(problem, base, fits, sel, base_phys, fit_phys, rec, tractor_file, slop
             'tilt_at_rest_deg': round(float(np.degrees(ev.tilt)), 3),
             'impacts_s': [round(i[0], 4) for i in ev.impacts],
             'wheel_impact_C_s': ev.t_c, 'rops_impact_E_s': ev.t_e,
+            'roll_at_impacts_deg': _roll_at(problem, [ev.t_c, ev.t_e]),
             'phases': {k: [round(a, 4), round(b, 4)] for k, (a, b) in ev.phase_windows(problem.t1).items()},
         },
         'noise': {'gyro_sigma_rad_s': [round(float(x), 6) for x in ev.gyro_sigma],

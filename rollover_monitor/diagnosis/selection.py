@@ -15,6 +15,10 @@ fit.py), k = all fitted parameters (nuisance included), N = residuals. Rules:
    size (candidates.py, e.g. 0.05 rad/s of release rate, 0.5 deg of slope): a statistically
    clear but physically negligible parameter is no finding.
 
+6. goodness of fit: a chosen model that still misses the recording by more than GOF_MAX times
+   the tolerance (RMS of the whitened residual) explains nothing: the recording does not fit the
+   library (or is not an upset of the contract); its effects are reported as ambiguous.
+
 No model passing rule 1: the verdict is "no significant mismatch".
 """
 from __future__ import annotations
@@ -28,6 +32,7 @@ from rollover_monitor.diagnosis.candidates import BY_NAME
 DELTA_BIC = 10.0
 MAX_CORRELATION = 0.95
 Z_MIN = 3.0
+GOF_MAX = 3.0
 
 
 @dataclass
@@ -128,5 +133,10 @@ def select(base, fits: dict) -> Selection:
                     if np.isfinite(r) and abs(r) > MAX_CORRELATION:
                         reasons.append(f'{ka} and {kb} are correlated (r = {r:.2f}): not identifiable apart')
                         ambiguous += [e for e in (a, b) if e not in ambiguous]
+    rms = float(np.sqrt(fc.chi2 / max(fc.n, 1)))
+    if rms > GOF_MAX:
+        reasons.append(f'the best model still misses the recording by {rms:.1f} times the tolerance '
+                       f'(> {GOF_MAX:g}): the candidate library does not explain it')
+        ambiguous += [e for e in chosen if e not in ambiguous]
     named = [e for e in named if e not in ambiguous]
     return Selection(chosen, named, ambiguous, reasons, float(base.bic - fc.bic), alternatives)

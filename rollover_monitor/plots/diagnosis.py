@@ -26,7 +26,7 @@ def plot_diagnosis(problem, base, fitted, doc, out_dir) -> list:
     yf, _, _ = problem.predict(fitted.values)
     tb = problem.t_bins - t_ref
     names = ' + '.join(e['name'] for e in doc['effects']) or 'none'
-    fig, axes = plt.subplots(3, 1, figsize=(11, 10), gridspec_kw={'height_ratios': [3, 3, 2]}, layout='constrained')
+    fig, axes = plt.subplots(3, 1, figsize=(11, 10), gridspec_kw={'height_ratios': [3, 3, 2]})
     for ax, (a, b) in zip(axes[:2], ((tb[0], tb[-1]), ((ev.t_c or ev.t_peak_rate) - t_ref - 0.15,
                                                          problem.t1 - t_ref))):
         _phases(ax, phases, t_ref)
@@ -52,13 +52,14 @@ def plot_diagnosis(problem, base, fitted, doc, out_dir) -> list:
     ax.set_xlabel('time from the release (s)')
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
+    fig.subplots_adjust(left=0.08, right=0.98, top=0.95, bottom=0.06, hspace=0.35)
     fig.savefig(out_dir / 'comparison.png', dpi=100)
     plt.close(fig)
 
     before = doc['residual']['per_phase_before']
     after = doc['residual']['per_phase_after']
     keys = [k for k in 'ABCDEF' if k in before]
-    fig, ax = plt.subplots(figsize=(7, 4), layout='constrained')
+    fig, ax = plt.subplots(figsize=(7, 4))
     x = np.arange(len(keys))
     ax.bar(x - 0.2, [before[k] for k in keys], 0.4, color='#cc4125', label='base model')
     ax.bar(x + 0.2, [after.get(k, 0) for k in keys], 0.4, color='#3c78d8', label=f'fitted: {names}')
@@ -70,6 +71,7 @@ def plot_diagnosis(problem, base, fitted, doc, out_dir) -> list:
     ax.set_title('Residual per phase (1 = at the tolerance)', fontsize=10)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, axis='y')
+    fig.subplots_adjust(left=0.12, right=0.97, top=0.9, bottom=0.13)
     fig.savefig(out_dir / 'residuals.png', dpi=100)
     plt.close(fig)
     return ['comparison.png', 'residuals.png']
