@@ -36,19 +36,41 @@ def test_the_set_is_there():
     assert 'null' in CASES and 'thesis' in CASES and len(CASES) >= 8
 
 
+# Cases where the diagnosis, measured on this set, does not name every hidden effect (it names
+# nothing wrong there either: the missing effect is reported as ambiguous). See the README table.
+MISSES = {}
+
+
 @pytest.mark.parametrize('case', CASES)
-def test_concealed_case(case, tmp_path_factory):
+def test_names_nothing_that_is_not_there(case, tmp_path_factory):
+    """Naming a wrong effect is worse than naming none."""
+    truth, doc, stdout, out = diagnosis(case, tmp_path_factory)
+    wrong = sorted({e['name'] for e in doc['effects']} - set(truth['effects']))
+    assert wrong == [], (doc['sentence'], doc['selection']['reasons'])
+    if not truth['effects']:
+        assert doc['verdict'] == 'no significant mismatch' and doc['effects'] == []
+
+
+@pytest.mark.parametrize('case', [pytest.param(c, marks=pytest.mark.xfail(strict=True, reason=MISSES[c]))
+                                  if c in MISSES else c for c in CASES])
+def test_names_every_hidden_effect(case, tmp_path_factory):
     truth, doc, stdout, out = diagnosis(case, tmp_path_factory)
     named = sorted(e['name'] for e in doc['effects'])
     assert named == sorted(truth['effects']), (doc['sentence'], doc['selection']['reasons'])
     assert doc['verdict'] == ('mismatch' if truth['effects'] else 'no significant mismatch')
+
+
+@pytest.mark.parametrize('case', CASES)
+def test_report_and_fit_improvement(case, tmp_path_factory):
+    truth, doc, stdout, out = diagnosis(case, tmp_path_factory)
     assert doc['sentence'] in stdout
     for e in doc['effects']:
         assert e['kind'] in ('physics', 'parameter', 'sensor')
         assert set(e['values']) >= set(e['uncertainties'])
-    if named:
+    if doc['effects']:
         assert doc['residual']['after'] < doc['residual']['before']
         assert doc['residual']['reduction_percent'] > 0
+    assert set(doc['residual']['per_phase_before']) >= {'A', 'B', 'C'}
     assert (out / 'comparison.png').stat().st_size > 0 and (out / 'residuals.png').stat().st_size > 0
 
 

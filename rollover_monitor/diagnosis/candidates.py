@@ -79,7 +79,7 @@ CANDIDATES = (
               'released with a roll rate omega0 (rad/s) instead of from rest',
               'the machine was released with a roll rate, not from rest'),
     Candidate('slope_offset', 'physics',
-              (Param('delta_slope_deg', 0.0, -6.0, 6.0, 0.5, 0.0, 'deg', relevant=0.5),),
+              (Param('delta_slope_deg', 0.0, -6.0, 6.0, 0.5, 0.0, 'deg', relevant=1.0),),
               'the slope differs from the one given by delta_slope_deg',
               'the slope differs from the one given'),
     Candidate('cm_height', 'parameter',

@@ -12,9 +12,10 @@ fit.py), k = all fitted parameters (nuisance included), N = residuals. Rules:
    apart (both ambiguous);
 5. relevance: a model takes part in rules 1-3 only if each of its effects differs from the
    base value by at least Z_MIN standard errors and by at least the effect's stated relevant
-   size (candidates.py, e.g. 0.05 rad/s of release rate, 0.5 deg of slope): a statistically
+   size (candidates.py, e.g. 0.05 rad/s of release rate, 1 deg of slope): a statistically
    clear but physically negligible parameter is no finding.
 
+   mass and roll_inertia are never named: the motion depends on I_cm / m only;
 6. goodness of fit: a chosen model that still misses the recording by more than GOF_MAX times
    the tolerance (RMS of the whitened residual) explains nothing: the recording does not fit the
    library (or is not an upset of the contract); its effects are reported as ambiguous.
@@ -33,6 +34,7 @@ DELTA_BIC = 10.0
 MAX_CORRELATION = 0.95
 Z_MIN = 3.0
 GOF_MAX = 3.0
+INERTIA_PAIR = ('mass', 'roll_inertia')
 
 
 @dataclass
@@ -133,6 +135,12 @@ def select(base, fits: dict) -> Selection:
                     if np.isfinite(r) and abs(r) > MAX_CORRELATION:
                         reasons.append(f'{ka} and {kb} are correlated (r = {r:.2f}): not identifiable apart')
                         ambiguous += [e for e in (a, b) if e not in ambiguous]
+    # the motion depends on I_cm / m only: mass and roll inertia are never identifiable apart
+    for e in INERTIA_PAIR:
+        if e in chosen:
+            reasons.append('mass and roll_inertia are not identifiable apart from the motion (only I_cm / m is)')
+            ambiguous += [x for x in INERTIA_PAIR if x not in ambiguous]
+            break
     rms = float(np.sqrt(fc.chi2 / max(fc.n, 1)))
     if rms > GOF_MAX:
         reasons.append(f'the best model still misses the recording by {rms:.1f} times the tolerance '
