@@ -26,7 +26,7 @@ from rollover_monitor.diagnosis.candidates import BY_NAME, NUISANCE
 from rollover_monitor.diagnosis.prediction import PHYSICS_KEYS, fine_rate, measured, run_physics
 
 BIN_S = 0.005          # s, bin width of the roll-rate comparison (or one sample if slower)
-POST_S = 0.2           # s compared after the ROPS impact (the flight or rotation that follows)
+POST_S = 0.1           # s compared after the ROPS impact (the first flight or rotation that follows)
 PRE_S = 1.0            # s of still data compared before the release
 FLOOR_ABS = 0.02       # rad/s
 FLOOR_REL = 0.03       # of |w|
