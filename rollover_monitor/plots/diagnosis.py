@@ -25,7 +25,8 @@ def plot_diagnosis(problem, base, fitted, doc, out_dir) -> list:
     yb, _, _ = problem.predict(base.values)
     yf, _, _ = problem.predict(fitted.values)
     tb = problem.t_bins - t_ref
-    names = ' + '.join(e['name'] for e in doc['effects']) or 'none'
+    named = {e['name'] for e in doc['effects']}
+    names = ' + '.join(n if n in named else f'{n} (ambiguous)' for n in doc['selection']['chosen_model']) or 'none'
     fig, axes = plt.subplots(3, 1, figsize=(11, 10), gridspec_kw={'height_ratios': [3, 3, 2]})
     for ax, (a, b) in zip(axes[:2], ((tb[0], tb[-1]), ((ev.t_c or ev.t_peak_rate) - t_ref - 0.15,
                                                          problem.t1 - t_ref))):
@@ -40,7 +41,7 @@ def plot_diagnosis(problem, base, fitted, doc, out_dir) -> list:
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8, loc='upper left')
     axes[0].set_title(f'{doc["verdict"]}: E_ROPS {doc["rops_energy_J"]["base"]:.0f} J (base) -> '
-                      f'{doc["rops_energy_J"]["fitted"]:.0f} J (fitted)', fontsize=10)
+                      f'{doc["rops_energy_J"]["fitted"]:.0f} J (fitted)', fontsize=10, pad=14)
     axes[1].set_xlabel('time from the release (s)')
     ax = axes[2]
     n_b = int(problem.keep.sum())
