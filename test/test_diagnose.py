@@ -41,8 +41,6 @@ def test_the_set_is_there():
 MISSES = {
     'thesis': 'the roll rate after the ROPS impact is explained as well by a sliding ROPS as by one '
               'that springs back: rops_sliding is reported as ambiguous, not named',
-    'compensating': 'the soft soil under the ROPS is not separated from the elastic tyres and the '
-                    'inertia on this 200 Hz recording',
 }
 
 
