@@ -121,7 +121,9 @@ def sentence(verdict, effects, ambiguous, e_base, e_fit, chi_before, chi_after, 
                for e in effects]
     s = '; '.join(phrases) if phrases else 'the base model misses the recording, but no single explanation stands out'
     s = s[0].upper() + s[1:]
-    if e_alt:
+    if not effects:
+        s += f'; ROPS energy of the base model {e_base:.0f} J (the best fit, not named, gives {e_fit:.0f} J)'
+    elif e_alt:
         lo, hi = min(e_fit, *e_alt), max(e_fit, *e_alt)
         s += f'; the ROPS energy goes from {e_base:.0f} J to {lo:.0f}-{hi:.0f} J depending on the explanation'
     else:
