@@ -16,7 +16,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from rollover_monitor.commands import axis3d, evaluate, physics, recordings, rops
+    from rollover_monitor.commands import axis3d, diagnose, evaluate, physics, recordings, rops
     parser = _Parser(prog='rollover-monitor',
                      description='Lateral-rollover physics, OECD Code 6 checks and recording replay for tractors.')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', parser_class=_Parser)
@@ -26,6 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
     rops.register(sub)
     axis3d.register(sub)
     evaluate.register(sub)
+    diagnose.register(sub)
     return parser
 
 
