@@ -87,7 +87,7 @@ def test_a_gap_the_next_frames_confirm_is_kept(tmp_path):
 
 
 def test_a_500_mb_line_is_skipped_with_bounded_memory(tmp_path):
-    """Measured, not timed: the peak memory of a subprocess reading it (ru_maxrss)."""
+    """Measured, not timed: the peak memory of a subprocess reading it (VmHWM)."""
     path = tmp_path / 'long.log'
     good = _good(5)
     with open(path, 'w') as fh:
@@ -97,9 +97,11 @@ def test_a_500_mb_line_is_skipped_with_bounded_memory(tmp_path):
         for _ in range(500):
             fh.write(block)
         fh.write('\n' + ''.join(_line(f) for f in good[2:]))
-    code = ('import resource, sys; from rollover_monitor.canbus import read_log; r = read_log(sys.argv[1]); '
-            'n = sum(1 for _ in r); print(n, r.counters["long_lines"], '
-            'resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)')
+    # VmHWM is this process's own peak (ru_maxrss would carry the forking pytest's peak across exec)
+    code = ('import sys; from rollover_monitor.canbus import read_log; r = read_log(sys.argv[1]); '
+            'n = sum(1 for _ in r); '
+            'hwm = [int(x.split()[1]) for x in open("/proc/self/status") if x.startswith("VmHWM:")][0]; '
+            'print(n, r.counters["long_lines"], hwm)')
     out = subprocess.run([sys.executable, '-c', code, str(path)], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     n, long_lines, maxrss_kb = map(int, out.stdout.split())

@@ -129,12 +129,15 @@ def test_dropped_imu_messages_are_counted_and_warned(make):
 
 
 def test_a_future_stamp_does_not_disable_the_black_box(make, tmp_path):
-    h = make({'blackbox.directory': str(tmp_path), 'blackbox.pre_s': 1.0, 'blackbox.post_s': 0.5})
+    # the roll steps to 40 deg at once (no roll rate); the predicted point of no return would call
+    # that step DANGER at once, and this test needs a WARNING before the DANGER
+    h = make({'blackbox.directory': str(tmp_path), 'blackbox.pre_s': 1.0, 'blackbox.post_s': 0.5,
+              'prediction.enabled': False})
     run(h, 0.8)
     h.advance(DT)
     h.publish_imu(0.0, stamp_ns=h.sim_ns + 365 * 86400 * 10**9)     # a year ahead
     run(h, 0.3)
-    run(h, 1.5, roll=math.radians(40.0))                   # WARNING
+    run(h, 4.0, roll=math.radians(40.0))       # WARNING (accelerometer tilt without a gyro rate: slow)
     n = len(h.received[topics.LEVEL])
     run(h, 2.0, roll=DANGER_ROLL)                          # WARNING -> DANGER, then past the post window
     assert Level.WARNING in h.levels()[:n] and Level.DANGER in h.levels()[n:]
