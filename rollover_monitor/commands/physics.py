@@ -88,7 +88,14 @@ def cmd_simulate(args) -> int:
     from rollover_monitor.plots.simulation import plot_simulation
     tractor = tractor_from(args)
     model = _model(args, tractor)
-    traj = simulate(model, math.radians(args.slope), omega0=args.omega0, dt=args.dt)
+    slope = math.radians(args.slope)
+    if tractor.axis3d is not None:
+        from rollover_monitor.physics.axis3d import section_on_slope
+        model, slope, sec = section_on_slope(model, slope)
+        tractor = sec.tractor
+        print(f'3D tipping axis: planar section normal to the {sec.side} axis 1, slope seen by it '
+              f'{math.degrees(slope):.2f} deg (eq. 2.53), first ROPS impact: {sec.impact} point')
+    traj = simulate(model, slope, omega0=args.omega0, dt=args.dt)
     out = out_dir(args.out)
     traj.write_csv(out / 'simulation.csv')
     plot_simulation(traj, out / 'simulation.png')
@@ -137,7 +144,8 @@ def cmd_oecd(args) -> int:
     from rollover_monitor.physics.chain import energy_chain
     from rollover_monitor.standards.oecd_code6 import NON_CONTINUOUS_SLOPE, code6_report
     tractor = tractor_from(args)
-    rolling = {case: energy_chain(RolloverModel.preset(tractor, case), NON_CONTINUOUS_SLOPE) for case in CASES}
+    from rollover_monitor.physics.axis3d import model_on_slope
+    rolling = {case: energy_chain(*model_on_slope(tractor, case, NON_CONTINUOUS_SLOPE)) for case in CASES}
     rep = code6_report(tractor, rolling)
     if args.json:
         print(json.dumps({'tractor': tractor.name,
