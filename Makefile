@@ -10,9 +10,11 @@ export MPLBACKEND := Agg
 
 .PHONY: demo test bench env
 
-$(VENV)/.installed: requirements.txt setup.py
+$(VENV)/.installed: requirements.txt setup.py msgs/install_msgs.py msgs/rollover_monitor_msgs/msg/*.msg
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --disable-pip-version-check -r requirements.txt
+	# the interface package rollover_monitor_msgs (RolloverState): ament_cmake + rosidl, into .venv
+	$(VENV)/bin/python msgs/install_msgs.py $(VENV)
 	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
 	# setup.cfg puts the executables in lib/rollover_monitor (where ros2 run looks); link them into bin.
 	for f in $(VENV)/lib/rollover_monitor/*; do ln -sf "$$(realpath $$f)" $(VENV)/bin/; done
