@@ -104,6 +104,10 @@ rollover_monitor:
       max_gap_s: 0.5
       # model the centripetal acceleration (speed x yaw rate) [read-only]
       model_centripetal: true
+    # rate of /rollover/state (Hz); also sent at once on a level change [1 .. 1000] [read-only]
+    output_rate_hz: 50.0
+    # deadline QoS of /rollover/state: a consumer sees a longer silence as a missed deadline (s, at least one output period) [0.001 .. 10] [read-only]
+    output_deadline_s: 0.1
     diagnostics:
       # period of /diagnostics (s); also sent at once on a level change [0.05 .. 10]
       period_s: 1.0

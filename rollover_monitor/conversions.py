@@ -11,7 +11,6 @@ import math
 
 from rollover_monitor import topics
 from rollover_monitor.estimation.samples import ImuSample, ScalarMeasurement, covariance_or_none
-from rollover_monitor.risk.stability import effective_tilt
 
 
 def stamp_ns_of(msg) -> int:
@@ -88,36 +87,48 @@ def can_value_messages(values, frame_id: str = 'base_link') -> list:
 
 
 # ---------------------------------------------------------------- monitor outputs -> messages
-def output_messages(out, frame_id: str = 'base_link') -> list:
-    """The typed topics of one monitor output (not /diagnostics); `frame_id`: the base frame."""
-    r, e, s = out.risk, out.estimate, out.stamp_ns
-    f64 = 'std_msgs/msg/Float64'
-    eff = math.nan
-    if e.initialised and math.isfinite(e.roll):
-        eff = effective_tilt(e.roll, e.speed, e.yaw_rate)[0]
-    msgs = [
-        (topics.LEVEL, 'std_msgs/msg/UInt8', s, {'data': int(r.level)}),
-        (topics.STATIC_MARGIN, f64, s, {'data': float(r.static_margin_deg)}),
-        (topics.ENERGY_MARGIN, f64, s, {'data': float(r.energy_margin_j)}),
-        (topics.TIME_TO_ROLLOVER, f64, s, {'data': float(r.time_to_rollover_s)}),
-        (topics.ROPS_ENERGY, f64, s, {'data': float(r.expected_rops_energy_j)}),
-        (topics.ROPS_ENERGY_RATIO, f64, s, {'data': float(r.rops_energy_ratio)}),
-        (topics.MAX_SPEED, f64, s, {'data': float(r.recommended_max_speed)}),
-        (topics.STOP, 'std_msgs/msg/Bool', s, {'data': bool(r.stop_request)}),
-        (topics.TILT, 'geometry_msgs/msg/Vector3Stamped', s,
-         {'header': header(s, frame_id), 'vector': {'x': float(e.roll), 'y': float(e.pitch), 'z': float(eff)}}),
-    ]
-    return msgs
+_LEVEL_NAMES = ('OK', 'CAUTION', 'WARNING', 'DANGER', 'SENSOR_FAULT')
+
+
+def state_stamp_ns(out) -> int:
+    """The stamp of a state: the IMU stamp the estimate stands at (a tick before any estimate:
+    the monitor's stamp)."""
+    st = out.estimate.stamp_ns
+    return int(st) if st is not None and st >= 0 else int(out.stamp_ns)
+
+
+def state_fields(out, frame_id: str = 'base_link', rops_rating_j: float = math.nan) -> dict:
+    """rollover_monitor_msgs/RolloverState fields of one monitor output (plain values)."""
+    r, e = out.risk, out.estimate
+    level = int(r.level)
+    return {'header': header(state_stamp_ns(out), frame_id),
+            'level': level, 'level_name': _LEVEL_NAMES[level] if 0 <= level < 5 else str(level),
+            'reasons': [str(x) for x in r.reasons],
+            'stop_request': bool(r.stop_request), 'max_speed_m_s': float(r.recommended_max_speed),
+            'static_margin_deg': float(r.static_margin_deg), 'energy_margin_j': float(r.energy_margin_j),
+            'time_to_rollover_s': float(r.time_to_rollover_s), 'rops_energy_j': float(r.expected_rops_energy_j),
+            'rops_energy_ratio': float(r.rops_energy_ratio), 'rops_rating_j': float(rops_rating_j),
+            'tilt_deg': float(r.tilt_deg), 'side': str(r.side), 'continuous_rolling': bool(r.continuous_rolling),
+            'roll_rad': float(e.roll), 'roll_std_rad': float(e.roll_std),
+            'pitch_rad': float(e.pitch), 'pitch_std_rad': float(e.pitch_std),
+            'roll_rate_rad_s': float(e.roll_rate), 'speed_m_s': float(e.speed), 'yaw_rate_rad_s': float(e.yaw_rate)}
+
+
+def state_message(out, frame_id: str = 'base_link', rops_rating_j: float = math.nan) -> tuple:
+    return (topics.STATE, topics.STATE_TYPE, state_stamp_ns(out), state_fields(out, frame_id, rops_rating_j))
+
+
+def level_messages(out) -> list:
+    """/rollover/level and /rollover/stop of one monitor output (published together)."""
+    r, s = out.risk, out.stamp_ns
+    return [(topics.LEVEL, 'std_msgs/msg/UInt8', s, {'data': int(r.level)}),
+            (topics.STOP, 'std_msgs/msg/Bool', s, {'data': bool(r.stop_request)})]
 
 
 def status_fields(diag) -> dict:
     """A Diagnostic (monitor.py) -> diagnostic_msgs/DiagnosticStatus fields. level is a byte."""
     return {'level': int(diag.level), 'name': diag.name, 'message': diag.message, 'hardware_id': diag.hardware_id,
             'values': [{'key': k, 'value': v} for k, v in diag.values.items()]}
-
-
-def status_message(diag, stamp_ns) -> tuple:
-    return (topics.STATUS, topics.OUTPUT_TOPICS[topics.STATUS], stamp_ns, status_fields(diag))
 
 
 def diagnostics_message(diags, stamp_ns) -> tuple:

@@ -120,6 +120,9 @@ PARAMS: list[Param] = [
           'accelerometer reading at or beyond this is saturated (m/s^2)', 1.0, 2000.0),
     Param('filter.max_gap_s', _F.max_gap_s, 'an IMU gap longer than this resets the filter (s)', 0.001, 10.0),
     Param('filter.model_centripetal', _F.model_centripetal, 'model the centripetal acceleration (speed x yaw rate)'),
+    Param('output_rate_hz', 50.0, 'rate of /rollover/state (Hz); also sent at once on a level change', 1.0, 1000.0),
+    Param('output_deadline_s', 0.1, 'deadline QoS of /rollover/state: a consumer sees a longer silence as a missed '
+          'deadline (s, at least one output period)', 0.001, 10.0),
     Param('diagnostics.period_s', 1.0, 'period of /diagnostics (s); also sent at once on a level change', 0.05, 10.0, False),
     Param('blackbox.enabled', True, 'write a bag around every WARNING or worse', read_only=False),
     Param('blackbox.pre_s', 10.0, 'seconds kept before the event', 0.0, 120.0),
@@ -205,6 +208,8 @@ class MonitorSettings:
     hardware_id: str = 'tractor'
     base_frame: str = 'base_link'
     imu_frame: str = ''
+    output_rate_hz: float = 50.0
+    output_deadline_s: float = 0.1
 
 
 def _pick(cls, values, prefix):
@@ -226,8 +231,14 @@ def build_settings(values: dict) -> MonitorSettings:
     except ValueError as exc:
         name = getattr(exc, 'field', None)
         raise SettingsError(f'filter.{name}' if name else 'thresholds', str(exc)) from None
+    rate = float(values.get('output_rate_hz', 50.0))
+    deadline = float(values.get('output_deadline_s', 0.1))
+    if deadline * rate < 1.0:
+        raise SettingsError('output_deadline_s', f'{deadline:g} s is shorter than one output period '
+                            f'(1 / output_rate_hz = {1.0 / rate:g} s)')
     return MonitorSettings(filter=filt, thresholds=th, advice=_pick(SpeedAdvice, values, 'advice.'),
                            inputs=_pick(InputPolicy, values, 'inputs.'),
                            hardware_id=str(values.get('hardware_id', 'tractor')),
                            base_frame=str(values.get('base_frame', 'base_link')),
-                           imu_frame=str(values.get('imu_frame', '')))
+                           imu_frame=str(values.get('imu_frame', '')),
+                           output_rate_hz=rate, output_deadline_s=deadline)

@@ -13,34 +13,36 @@ INPUT_TOPICS = {
 }
 
 LEVEL = '/rollover/level'                       # std_msgs/msg/UInt8: 0 OK, 1 CAUTION, 2 WARNING, 3 DANGER, 4 SENSOR_FAULT
-STATUS = '/rollover/status'                     # diagnostic_msgs/msg/DiagnosticStatus: level name, reasons, all figures
-STATIC_MARGIN = '/rollover/static_margin'       # std_msgs/msg/Float64, degrees left to the tipping line
-ENERGY_MARGIN = '/rollover/energy_margin'       # std_msgs/msg/Float64, J
-TIME_TO_ROLLOVER = '/rollover/time_to_rollover'  # std_msgs/msg/Float64, s (inf: not heading for a tip)
-ROPS_ENERGY = '/rollover/rops_energy'           # std_msgs/msg/Float64, J expected if it tipped now
-ROPS_ENERGY_RATIO = '/rollover/rops_energy_ratio'  # std_msgs/msg/Float64, expected / ROPS rating
-TILT = '/rollover/tilt'                         # geometry_msgs/msg/Vector3Stamped: x roll, y pitch, z effective tilt (rad)
-MAX_SPEED = '/rollover/max_speed'               # std_msgs/msg/Float64, m/s advised to an autonomous machine
 STOP = '/rollover/stop'                         # std_msgs/msg/Bool, stop request
+STATE = '/rollover/state'                       # rollover_monitor_msgs/msg/RolloverState: level, stop, every figure
 DIAGNOSTICS = '/diagnostics'                    # diagnostic_msgs/msg/DiagnosticArray
+STATE_TYPE = 'rollover_monitor_msgs/msg/RolloverState'
 
 OUTPUT_TOPICS = {
+    STATE: STATE_TYPE,
     LEVEL: 'std_msgs/msg/UInt8',
-    STATUS: 'diagnostic_msgs/msg/DiagnosticStatus',
-    STATIC_MARGIN: 'std_msgs/msg/Float64',
-    ENERGY_MARGIN: 'std_msgs/msg/Float64',
-    TIME_TO_ROLLOVER: 'std_msgs/msg/Float64',
-    ROPS_ENERGY: 'std_msgs/msg/Float64',
-    ROPS_ENERGY_RATIO: 'std_msgs/msg/Float64',
-    TILT: 'geometry_msgs/msg/Vector3Stamped',
-    MAX_SPEED: 'std_msgs/msg/Float64',
     STOP: 'std_msgs/msg/Bool',
     DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
 }
 
+#: output topics of earlier versions (one Float64 per figure after every IMU sample), replaced by
+#: /rollover/state; a recording that has them keeps them as /recorded/... in a replay
+FORMER_OUTPUT_TOPICS = {
+    '/rollover/status': 'diagnostic_msgs/msg/DiagnosticStatus',
+    '/rollover/static_margin': 'std_msgs/msg/Float64',
+    '/rollover/energy_margin': 'std_msgs/msg/Float64',
+    '/rollover/time_to_rollover': 'std_msgs/msg/Float64',
+    '/rollover/rops_energy': 'std_msgs/msg/Float64',
+    '/rollover/rops_energy_ratio': 'std_msgs/msg/Float64',
+    '/rollover/tilt': 'geometry_msgs/msg/Vector3Stamped',
+    '/rollover/max_speed': 'std_msgs/msg/Float64',
+}
+
 # QoS kinds: 'sensor' = best effort, keep last 5 (qos_profile_sensor_data);
 # 'latched' = reliable, transient local, keep last 1 (late joiners get the last value);
-# 'diagnostics' = reliable, volatile, keep last 10.
+# 'diagnostics' = reliable, volatile, keep last 10;
+# 'state' = reliable, volatile, keep last 10, with the deadline output_deadline_s (set by the node).
 QOS = {topic: 'sensor' for topic in INPUT_TOPICS}
 QOS.update({topic: 'latched' for topic in OUTPUT_TOPICS})
 QOS[DIAGNOSTICS] = 'diagnostics'
+QOS[STATE] = 'state'

@@ -14,6 +14,7 @@ from rollover_monitor.risk.levels import Level
 
 T0 = synthetic.T0_NS
 S = 1_000_000_000
+FLOAT_TOPIC = '/test/value'      # any std_msgs/Float64 topic beside the IMU
 
 
 def feed(bb, t_from_s, t_to_s, rate=100, on_step=None):
@@ -23,7 +24,7 @@ def feed(bb, t_from_s, t_to_s, rate=100, on_step=None):
         s = T0 + i * S // rate
         raw = bagmsg.serialize('sensor_msgs/msg/Imu', synthetic.imu_fields(s, (0, 0, 0), (0, 0, 9.8)))
         bb.add(topics.IMU, 'sensor_msgs/msg/Imu', s, raw)
-        bb.add(topics.STATIC_MARGIN, 'std_msgs/msg/Float64', s, bagmsg.serialize('std_msgs/msg/Float64', {'data': i}))
+        bb.add(FLOAT_TOPIC, 'std_msgs/msg/Float64', s, bagmsg.serialize('std_msgs/msg/Float64', {'data': i}))
         if on_step:
             on_step(i, s)
 
@@ -50,7 +51,7 @@ def test_one_event_pre_and_post(tmp_path):
     stamps = [t for _tp, t, _m in msgs]
     assert min(stamps) == T0 + 8 * S and max(stamps) == T0 + 11 * S
     imu = [m for tp, _t, m in msgs if tp == topics.IMU]
-    assert len(imu) == 301 and {tp for tp, _t, _m in msgs} == {topics.IMU, topics.STATIC_MARGIN}
+    assert len(imu) == 301 and {tp for tp, _t, _m in msgs} == {topics.IMU, FLOAT_TOPIC}
     assert custom['blackbox.reasons'] == 'WARNING' and custom['blackbox.trigger_ns'] == str(T0 + 10 * S)
     assert imu[0].header.stamp.sec == (T0 + 8 * S) // S
 
@@ -136,7 +137,7 @@ def test_replay_writes_black_boxes(tmp_path):
     assert len(boxes) == 1 and boxes[0].startswith('blackbox/blackbox_') and 'WARNING' in boxes[0]
     msgs, custom = read(tmp_path / 'out' / boxes[0])
     got = {tp for tp, _t, _m in msgs}
-    assert {topics.IMU, topics.CAN_SLOPE, topics.LEVEL, topics.STATUS} <= got
+    assert {topics.IMU, topics.CAN_SLOPE, topics.LEVEL, topics.STATE} <= got
     warning_at = next(c['stamp_ns'] for c in res.summary['levels']['changes'] if c['to'] == 'WARNING')
     assert min(t for _tp, t, _m in msgs) >= warning_at - 2 * S
     assert 'DANGER' in custom['blackbox.reasons']                 # DANGER came within the post window

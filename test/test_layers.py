@@ -11,7 +11,7 @@ FLOORS = [
     ('tractor', 0), ('paths', 0), ('errors', 0),
     ('physics', 1), ('standards', 1),
     ('estimation', 2), ('risk', 2), ('can', 2),
-    ('monitor', 3), ('pipeline', 3), ('settings', 3), ('topics', 3), ('conversions', 3), ('plots', 3),
+    ('monitor', 3), ('pipeline', 3), ('settings', 3), ('topics', 3), ('state_definition', 3), ('conversions', 3), ('plots', 3),
     ('cli', 4), ('commands', 4), ('ros', 4), ('canbus', 4),
 ]
 SHELL_LIBRARIES = ('rclpy', 'rosbags', 'can', 'sensor_msgs', 'std_msgs', 'geometry_msgs', 'diagnostic_msgs',

@@ -13,6 +13,7 @@ from rollover_monitor.recordings import bagmsg, synthetic
 from rollover_monitor.recordings.bag import BagReader, BagWriter, parse_remap
 from rollover_monitor.recordings.errors import MissingTopicError, RemapError
 from rollover_monitor.recordings.replay import replay
+from rollover_monitor.risk.levels import Level
 
 TIP_SEQUENCE = [('SENSOR_FAULT', 'OK'), ('OK', 'CAUTION'), ('CAUTION', 'WARNING'), ('WARNING', 'DANGER')]
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
@@ -84,17 +85,33 @@ def test_output_bag_has_inputs_and_every_output_topic(tip_replay, tip_bags, stor
     src = [m for m in read_all(tip_bags[0][storage])]
     copied = [m for m in msgs if m[0] in topics.INPUT_TOPICS]
     assert sorted(src) == sorted(copied)
-    # one typed output set per IMU sample (plus level changes on CAN updates / ticks)
-    n_level = len(by_topic[topics.LEVEL])
-    assert 1000 <= n_level <= 1000 + len(result.summary['levels']['changes'])
-    assert result.summary['outputs'][topics.LEVEL] == n_level
+    # the state at output_rate_hz (50 Hz over 10 s of IMU) plus one per level change; level and
+    # stop once at the start and on every change
+    n_changes = len(result.summary['levels']['changes'])
+    n_state = len(by_topic[topics.STATE])
+    assert 500 <= n_state <= 501 + n_changes
+    assert len(by_topic[topics.LEVEL]) == len(by_topic[topics.STOP]) == 1 + n_changes
+    assert result.summary['outputs'][topics.STATE] == n_state
     # diagnostics: every 1 s of recording time plus one per level change
     n_diag = len(by_topic[topics.DIAGNOSTICS])
-    assert 10 <= n_diag <= 11 + len(result.summary['levels']['changes'])
-    # the level topic carries the levels of the summary
+    assert 10 <= n_diag <= 11 + n_changes
+    # the level topic carries the levels of the summary, and each state agrees with the level and
+    # stop published with it
     levels = [bagmsg.deserialize(raw, mt).data for tp, mt, _t, raw in msgs if tp == topics.LEVEL]
-    running = levels[next(i for i, lv in enumerate(levels) if lv != 4):]
-    assert levels[0] == 4 and levels[-1] == 3 and max(running) == 3   # SENSOR_FAULT only until inputs are valid
+    assert levels[0] == 4 and levels[-1] == 3
+    assert [lv for lv in levels[1:]] == [getattr(Level, c['to']) for c in result.summary['levels']['changes']]
+    latched, last_t, last_state = {}, None, None
+    for tp, _mt, t, m in [(tp, mt, t, bagmsg.deserialize(raw, mt)) for tp, mt, t, raw in msgs] + [(None, None, None, None)]:
+        if t != last_t and last_state is not None:
+            # after every step: the latched level and stop say what the step's last state says
+            assert (latched[topics.LEVEL], latched[topics.STOP]) == (last_state.level, last_state.stop_request)
+        last_t = t
+        if tp in (topics.LEVEL, topics.STOP):
+            latched[tp] = m.data
+        elif tp == topics.STATE:
+            assert m.stop_request == (m.level in (Level.DANGER, Level.SENSOR_FAULT))
+            assert m.level_name == Level(m.level).name
+            last_state = m
 
 
 def test_report_pngs_are_real_images(tip_replay):

@@ -15,7 +15,9 @@ import struct
 from functools import lru_cache
 
 import numpy as np
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from rollover_monitor import state_definition
 
 _NUMPY = {
     'bool': np.bool_, 'byte': np.uint8, 'char': np.uint8, 'int8': np.int8, 'uint8': np.uint8,
@@ -31,8 +33,11 @@ _CDR_LE = b'\x00\x01\x00\x00'
 
 @lru_cache(maxsize=1)
 def typestore():
-    """The ROS 2 Jazzy typestore shared by the readers and writers of this package."""
-    return get_typestore(Stores.ROS2_JAZZY)
+    """The ROS 2 Jazzy typestore shared by the readers and writers of this package, with the
+    project's own ``rollover_monitor_msgs/msg/RolloverState``."""
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    ts.register(get_types_from_msg(state_definition.DEFINITION, state_definition.STATE_TYPE))
+    return ts
 
 
 def _base_value(kind: str, value):
@@ -181,7 +186,37 @@ def _pack_diagnostic_array(fields):
     return bytes(out)
 
 
+_STATE_FIGURES = ('max_speed_m_s', 'static_margin_deg', 'energy_margin_j', 'time_to_rollover_s', 'rops_energy_j',
+                  'rops_energy_ratio', 'rops_rating_j', 'tilt_deg')
+_STATE_ESTIMATE = ('roll_rad', 'roll_std_rad', 'pitch_rad', 'pitch_std_rad', 'roll_rate_rad_s', 'speed_m_s',
+                   'yaw_rate_rad_s')
+_D8 = struct.Struct('<8d').pack
+_D7 = struct.Struct('<7d').pack
+
+
+def _pack_rollover_state(fields):
+    """rollover_monitor_msgs/RolloverState (field order of the .msg: CDR order)."""
+    out = bytearray(_CDR_LE)
+    _pack_header(out, fields.get('header', {}))
+    out.append(int(fields.get('level', 0)) & 0xFF)
+    _pack_strings(out, (fields.get('level_name', ''),))
+    reasons = fields.get('reasons') or []
+    _align(out, 4)
+    out += _U32(len(reasons))
+    _pack_strings(out, reasons)
+    out.append(1 if fields.get('stop_request', False) else 0)
+    _align(out, 8)
+    g = fields.get
+    out += _D8(*(float(g(k, 0.0)) for k in _STATE_FIGURES))
+    _pack_strings(out, (g('side', ''),))
+    out.append(1 if g('continuous_rolling', False) else 0)
+    _align(out, 8)
+    out += _D7(*(float(g(k, 0.0)) for k in _STATE_ESTIMATE))
+    return bytes(out)
+
+
 FAST = {
+    state_definition.STATE_TYPE: _pack_rollover_state,
     'std_msgs/msg/Float64': _pack_float64,
     'std_msgs/msg/UInt8': _pack_uint8,
     'std_msgs/msg/Bool': _pack_bool,

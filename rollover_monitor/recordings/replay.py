@@ -246,7 +246,7 @@ class Replayer:
                 self.counts[t.name] = TopicCounts(t.msgtype)
             else:
                 tc = TopicCounts(t.msgtype, role='passed through')
-                if t.name in topics.OUTPUT_TOPICS or (can_log and t.name in INPUT_KINDS):
+                if t.name in topics.OUTPUT_TOPICS or t.name in topics.FORMER_OUTPUT_TOPICS or (can_log and t.name in INPUT_KINDS):
                     # Recorded outputs, and with --can the recorded /can/* topics, keep their data
                     # under /recorded/... so the output bag's own topics have one source each.
                     tc.renamed_to = RECORDED_PREFIX + t.name
@@ -344,9 +344,11 @@ class Replayer:
         """Write what the pipeline says to publish (at the monitor clock: never before the
         input that caused it), feed the series and the black box."""
         out, msgs = step.out, step.messages
+        if out.source == 'imu' or (msgs and msgs[0][0] == topics.STATE):
+            # every IMU step (the summary's extremes do not depend on the output rate), and the
+            # states a silent IMU leaves to the tick
+            self.series.add(out)
         if msgs:
-            if msgs[0][0] == topics.LEVEL:
-                self.series.add(out)
             w = self.writer.write
             ser = bagmsg.serialize
             bb = self.blackbox

@@ -1,18 +1,23 @@
 """When the monitor's outputs are published: one rule for the live node and for the replay.
 
-Rule (stamps only, no wall clock):
+Rule (monitor clock only: the node's ROS clock on arrival, the replay's bag receive times; no
+wall clock):
 
-* After every IMU update: all typed outputs (``conversions.output_messages``: level, margins,
-  time to rollover, ROPS energy and ratio, tilt, max speed, stop) and ``/rollover/status``.
-* After a CAN update (slope, speed): nothing, unless the level changed; the CAN value shows
-  in the next IMU output.
-* The clock ticks every ``tick_period_s(inputs)`` of stamp time (``TICK_PERIOD_S``, shorter
-  when an input timeout is below two ticks; the node: a timer on the ROS clock; the replay: a
-  fixed grid of recording time, through gaps). A tick re-evaluates staleness; it publishes
-  the typed outputs and the status only when no IMU update came since the previous tick
-  (the IMU is silent: SENSOR_FAULT must still be published) or when the level changed.
+* ``/rollover/state`` (``RolloverState``: level, stop request, every figure) at
+  ``output_rate_hz`` on a fixed grid of the monitor clock: the first IMU update at or after a
+  grid point publishes it (stamp = the IMU stamp the estimate stands at). Every IMU sample still
+  goes through the filter; only the publication is paced (like robot_localization's
+  ``frequency``). On a level change the state goes out at once, whatever the grid.
+* The clock ticks every ``tick_period_s(inputs)`` (``TICK_PERIOD_S``, shorter when an input
+  timeout is below two ticks; the node: a timer on the ROS clock; the replay: a fixed grid of
+  recording time, through gaps). A tick re-evaluates staleness and publishes the state when a
+  grid point is due and no IMU update came since the previous tick (the IMU is silent:
+  SENSOR_FAULT must still be published).
+* ``/rollover/level`` and ``/rollover/stop`` (latched) on the first step and on every change,
+  always together and after the state that carries the same level.
 * ``/diagnostics`` (``DiagnosticArray`` of ``Monitor.diagnostics``) on the first tick, then
-  every ``diagnostics.period_s`` on the tick grid, and at once on every level change.
+  every ``diagnostics.period_s`` on the tick grid, and at once on every level change. The
+  diagnostic strings are built only then.
 
 ``OutputSchedule`` applies the rule and returns the messages as plain
 ``(topic, msgtype, stamp_ns, fields)`` tuples; each shell turns them into its own messages.
@@ -33,59 +38,103 @@ def tick_period_s(inputs) -> float:
     return min(TICK_PERIOD_S, max(min(timeouts) / 2.0, 0.001))
 
 
+class _Grid:
+    """A fixed grid of the monitor clock: ``due(now)`` once per period."""
+
+    def __init__(self, period_ns: int):
+        self.period_ns = max(int(period_ns), 1)
+        self.next_ns: int | None = None
+
+    def due(self, now: int) -> bool:
+        if self.next_ns is not None and now < self.next_ns - self.period_ns:
+            self.next_ns = None              # the clock went back (a new time line)
+        return self.next_ns is None or now >= self.next_ns
+
+    def advance(self, now: int) -> None:
+        if self.next_ns is None:
+            self.next_ns = now
+        if self.next_ns <= now:
+            self.next_ns += ((now - self.next_ns) // self.period_ns + 1) * self.period_ns
+
+
 class OutputSchedule:
     """Decides, after each monitor step, which output messages are published."""
 
-    def __init__(self, monitor, diagnostics_period_s: float = 1.0, node: str = 'rollover_monitor'):
+    def __init__(self, monitor, diagnostics_period_s: float = 1.0, node: str = 'rollover_monitor',
+                 output_rate_hz: float | None = None):
         self.monitor = monitor
         self.node = node
-        self.diag_period_ns = max(int(round(diagnostics_period_s * 1e9)), 1)
-        self.next_diag_ns: int | None = None
+        rate = output_rate_hz if output_rate_hz is not None else getattr(monitor.settings, 'output_rate_hz', 50.0)
+        self.state_grid = _Grid(round(1e9 / float(rate)))
+        self.diag_grid = _Grid(round(diagnostics_period_s * 1e9))
         self._imu_since_tick = False
         self._last_level = None
+        self._last_stop = None
 
-    def _level_changed(self, out) -> bool:
-        changed = self._last_level is not None and out.level != self._last_level
-        self._last_level = out.level
-        return changed
+    # diagnostics period and its next slot (the node changes the period at run time)
+    @property
+    def diag_period_ns(self) -> int:
+        return self.diag_grid.period_ns
 
-    def _typed(self, out) -> list:
-        msgs = conversions.output_messages(out, self.monitor.settings.base_frame)
-        msgs.append(conversions.status_message(self.monitor.risk_diagnostic(out.clock_ns, self.node), out.stamp_ns))
-        return msgs
+    @diag_period_ns.setter
+    def diag_period_ns(self, value: int) -> None:
+        self.diag_grid.period_ns = max(int(value), 1)
+
+    @property
+    def next_diag_ns(self):
+        return self.diag_grid.next_ns
+
+    @next_diag_ns.setter
+    def next_diag_ns(self, value) -> None:
+        self.diag_grid.next_ns = value
+
+    def _changes(self, out) -> tuple:
+        """(level changed, level or stop to publish)."""
+        r = out.risk
+        first = self._last_level is None
+        changed = not first and r.level != self._last_level
+        publish = first or changed or r.stop_request != self._last_stop
+        self._last_level, self._last_stop = r.level, r.stop_request
+        return changed, publish
+
+    def _state(self, out) -> tuple:
+        mon = self.monitor
+        return conversions.state_message(out, mon.settings.base_frame, mon.risk.rating)
 
     def _diagnostics(self, stamp_ns) -> tuple:
         return conversions.diagnostics_message(self.monitor.diagnostics(stamp_ns, self.node), stamp_ns)
 
     def after_update(self, out) -> list:
         """Messages to publish after ``update_imu`` / ``update_measurement`` returned `out`."""
-        changed = self._level_changed(out)
-        msgs = []
-        if out.source == 'imu':
+        changed, publish_level = self._changes(out)
+        now = out.clock_ns
+        imu = out.source == 'imu'
+        if imu:
             self._imu_since_tick = True
-            msgs = self._typed(out)
-        elif changed:
-            msgs = self._typed(out)
+        msgs = []
+        if changed or publish_level or (imu and self.state_grid.due(now)):
+            msgs.append(self._state(out))
+            self.state_grid.advance(now)
+        if publish_level:
+            msgs.extend(conversions.level_messages(out))
         if changed:
-            msgs.append(self._diagnostics(out.clock_ns))
+            msgs.append(self._diagnostics(now))
         return msgs
 
     def after_tick(self, out) -> list:
         """Messages to publish after ``tick`` returned `out`."""
-        changed = self._level_changed(out)
-        msgs = []
-        if changed or not self._imu_since_tick:
-            msgs = self._typed(out)
-        self._imu_since_tick = False
+        changed, publish_level = self._changes(out)
         now = out.clock_ns
-        if self.next_diag_ns is not None and now < self.next_diag_ns - self.diag_period_ns:
-            self.next_diag_ns = None         # the clock went back (a new time line)
-        due = self.next_diag_ns is None or now >= self.next_diag_ns
+        msgs = []
+        if changed or publish_level or (not self._imu_since_tick and self.state_grid.due(now)):
+            msgs.append(self._state(out))
+            self.state_grid.advance(now)
+        if publish_level:
+            msgs.extend(conversions.level_messages(out))
+        self._imu_since_tick = False
+        due = self.diag_grid.due(now)
         if changed or due:
             msgs.append(self._diagnostics(now))
         if due:
-            if self.next_diag_ns is None:
-                self.next_diag_ns = now
-            while self.next_diag_ns <= now:
-                self.next_diag_ns += self.diag_period_ns
+            self.diag_grid.advance(now)
         return msgs

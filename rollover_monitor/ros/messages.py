@@ -17,7 +17,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 
 from rollover_monitor import topics
 
-__all__ = ['message_class', 'to_message', 'qos_profile', 'qos_for_topic', 'QOS_KINDS']
+__all__ = ['message_class', 'to_message', 'qos_profile', 'qos_for_topic', 'state_qos', 'QOS_KINDS']
 
 
 # ---------------------------------------------------------------- QoS
@@ -31,11 +31,28 @@ def _diagnostics() -> QoSProfile:
                       durability=DurabilityPolicy.VOLATILE)
 
 
+def _state() -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
 QOS_KINDS = {
     'sensor': lambda: qos_profile_sensor_data,   # best effort, keep last 5
     'latched': _latched,                         # reliable, transient local, keep last 1
     'diagnostics': _diagnostics,                 # reliable, volatile, keep last 10
+    'state': _state,                             # reliable, volatile, keep last 10 (+ deadline: state_qos)
 }
+
+
+def state_qos(deadline_s: float) -> QoSProfile:
+    """QoS of /rollover/state with its deadline: the publisher promises a message at least every
+    `deadline_s`; a subscriber asking for a deadline >= that gets a 'requested deadline missed'
+    event when the monitor falls silent (a consumer's fault signal)."""
+    from rclpy.duration import Duration
+    qos = _state()
+    qos.deadline = Duration(nanoseconds=int(round(deadline_s * 1e9)))
+    return qos
+
 
 
 def qos_profile(kind: str) -> QoSProfile:

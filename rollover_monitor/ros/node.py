@@ -50,7 +50,8 @@ class RolloverMonitorNode(Node):
                                  extra_diagnostics=self._shell_diagnostics)
         self.blackbox = BlackBoxHook(self.values, self.get_logger())
         can_enabled = bool(self.values['can.enabled'])
-        self.outputs = Outputs(self, self.blackbox, can_topics=can_enabled)
+        self.outputs = Outputs(self, self.blackbox, can_topics=can_enabled,
+                               state_deadline_s=settings.output_deadline_s)
         self.params = ParameterGuard(self, self.values, self._on_parameter)
 
         sub = self.create_subscription
@@ -139,6 +140,7 @@ class RolloverMonitorNode(Node):
     def _node_diagnostic(self):
         errors = sum(self.callback_errors.values())
         values = {'callback_errors': errors, 'published': self.outputs.published,
+                  'state_deadlines_missed': self.outputs.deadlines_missed,
                   'parameter_changes': self.params.applied, 'parameter_rejections': self.params.rejected,
                   'tick_period_s': f'{self.tick_period_s:g}', 'use_sim_time': self.get_parameter('use_sim_time').value,
                   'can_input': self.can.description if self.can else 'topics'}

@@ -12,16 +12,17 @@ import time
 from rclpy.event_handler import PublisherEventCallbacks
 
 from rollover_monitor import conversions, topics
-from rollover_monitor.ros.messages import message_class, qos_for_topic, to_message
+from rollover_monitor.ros.messages import message_class, qos_for_topic, state_qos, to_message
 
 
 class Outputs:
     """Creates the publishers and turns plain ``(topic, msgtype, stamp_ns, fields)`` into messages."""
 
-    def __init__(self, node, blackbox=None, can_topics: bool = False):
+    def __init__(self, node, blackbox=None, can_topics: bool = False, state_deadline_s: float = 0.1):
         self.node = node
         self.blackbox = blackbox
         self.published = 0
+        self.deadlines_missed = 0      # of /rollover/state, as the publisher's QoS event counts them
         names = dict(topics.OUTPUT_TOPICS)
         if can_topics:
             names.update({t: topics.INPUT_TOPICS[t] for t in
@@ -33,8 +34,18 @@ class Outputs:
         quiet = PublisherEventCallbacks(use_default_callbacks=False)
         self._pubs = {}
         for topic, msgtype in names.items():
+            if topic == topics.STATE:
+                # the state carries a deadline: the publisher's own 'offered deadline missed' count
+                # goes to the node diagnostic
+                events = PublisherEventCallbacks(deadline=self._on_deadline_missed, use_default_callbacks=False)
+                self._pubs[topic] = node.create_publisher(message_class(msgtype), topic, state_qos(state_deadline_s),
+                                                          event_callbacks=events)
+                continue
             self._pubs[topic] = node.create_publisher(message_class(msgtype), topic, qos_for_topic(topic),
                                                       event_callbacks=quiet)
+
+    def _on_deadline_missed(self, info):
+        self.deadlines_missed = int(getattr(info, 'total_count', self.deadlines_missed + 1))
 
     def publish_plain(self, item, clock_ns: int):
         """Publish one plain message; returns the rclpy message (for feeding the monitor).
