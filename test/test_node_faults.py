@@ -51,14 +51,14 @@ def run(h, seconds, imu=True, speed=None, imu_msg=None):
 
 
 def first_sim_ns(h, level, since=0):
-    for rx in h.received[topics.LEVEL][since:]:
-        if rx.msg.data == level:
+    for rx in h.received[topics.STATE][since:]:
+        if rx.msg.level == level:
             return rx.sim_ns
     return None
 
 
 def still_publishing(h, seconds=0.2, sim=True, **kw):
-    n = len(h.received[topics.LEVEL])
+    n = len(h.received[topics.STATE])
     if sim:
         run(h, seconds, **kw)
     else:
@@ -66,7 +66,7 @@ def still_publishing(h, seconds=0.2, sim=True, **kw):
             h.publish_imu(ROLL)
             h.spin_for(DT)
     h.spin_for(0.05)
-    return len(h.received[topics.LEVEL]) > n
+    return len(h.received[topics.STATE]) > n
 
 
 # ------------------------------------------------------------------------------------------------
@@ -77,7 +77,7 @@ def test_imu_silence_is_sensor_fault_and_error_within_timeout(make):
     h.spin_for(0.05)
     assert h.levels()[-1] == Level.OK
     last_imu = h.sim_ns
-    n = len(h.received[topics.LEVEL])
+    n = len(h.received[topics.STATE])
     run(h, 0.4, imu=False)
     t_fault = first_sim_ns(h, Level.SENSOR_FAULT, n)
     assert t_fault is not None, h.level_sequence()
@@ -90,7 +90,7 @@ def test_imu_silence_is_sensor_fault_and_error_within_timeout(make):
     assert risk is not None and diag_values(risk)['level'] == 'SENSOR_FAULT'
     assert h.node.monitor.last.risk.stop_request            # advice.stop_on_fault
     # back to OK when the IMU has been valid again for inputs.recovery_hold_s (0.5 s), not before
-    n = len(h.received[topics.LEVEL])
+    n = len(h.received[topics.STATE])
     run(h, 0.3)
     assert set(h.levels()[n:]) == {Level.SENSOR_FAULT}
     run(h, 0.4)
@@ -132,7 +132,7 @@ def test_bad_imu_values_are_rejected_counted_and_never_ok(make, kind):
     run(h, 0.7)
     h.spin_for(0.05)
     assert h.levels()[-1] == Level.OK
-    n = len(h.received[topics.LEVEL])
+    n = len(h.received[topics.STATE])
     run(h, 0.3, imu_msg=bad)
     assert first_sim_ns(h, Level.SENSOR_FAULT, n) is not None
     assert still_publishing(h)
@@ -143,7 +143,7 @@ def test_speed_silence_with_require_speed_is_sensor_fault(make):
     last_speed = run(h, 0.8, speed=2.0)
     h.spin_for(0.05)
     assert h.levels()[-1] == Level.OK, h.level_sequence()
-    n = len(h.received[topics.LEVEL])
+    n = len(h.received[topics.STATE])
     run(h, 0.8)                                            # IMU continues, speed silent
     t_fault = first_sim_ns(h, Level.SENSOR_FAULT, n)
     assert t_fault is not None, h.level_sequence()

@@ -74,7 +74,7 @@ def test_valid_runtime_parameters_accepted_and_applied(harness):
         h.publish_imu(0.0)
         h.spin_for(0.005)
     assert h.levels()[-1] == Level.OK
-    assert h.received[topics.MAX_SPEED][-1].msg.data == pytest.approx(3.0)
+    assert h.received[topics.STATE][-1].msg.max_speed_m_s == pytest.approx(3.0)
     res = set_params(h, advice__max_speed=2.0, diagnostics__period_s=0.2, blackbox__enabled=False)
     assert all(r.successful for r in res), [r.reason for r in res]
     assert h.node.monitor.risk.advice.max_speed == 2.0
@@ -84,7 +84,7 @@ def test_valid_runtime_parameters_accepted_and_applied(harness):
     for _ in range(20):
         h.publish_imu(0.0)
         h.spin_for(0.005)
-    assert h.received[topics.MAX_SPEED][-1].msg.data == pytest.approx(2.0)
+    assert h.received[topics.STATE][-1].msg.max_speed_m_s == pytest.approx(2.0)
     n = len(h.received[topics.DIAGNOSTICS])
     h.spin_for(0.7)
     assert len(h.received[topics.DIAGNOSTICS]) - n >= 2               # now every 0.2 s

@@ -56,10 +56,10 @@ def test_slow_tip_raises_caution_warning_danger_before_tipping(context, tmp_path
             if now >= next_imu:
                 h.publish_imu(roll, roll_rate=rate, speed=1.0)
                 next_imu += 0.005
-            n = len(h.received[topics.LEVEL])
+            n = len(h.received[topics.STATE])
             h.spin_once()
-            for rx in h.received[topics.LEVEL][n:]:
-                first_seen.setdefault(rx.msg.data, roll_deg_at(time.monotonic() - t0))
+            for rx in h.received[topics.STATE][n:]:
+                first_seen.setdefault(rx.msg.level, roll_deg_at(time.monotonic() - t0))
             if Level.DANGER in first_seen:
                 break
         seq = h.level_sequence()

@@ -69,12 +69,12 @@ def test_stuck_driver_stamp_is_a_fault_that_holds(make):
     run(h, 0.8)
     assert h.levels()[-1] == Level.OK
     frozen = h.sim_ns
-    n = len(h.received[topics.LEVEL])
+    n = len(h.received[topics.STATE])
     run(h, 1.0, stamp=lambda s: frozen)                    # one stamp re-sent at 200 Hz
     stuck = sequence(h.levels()[n:])
     assert stuck in ([Level.OK, Level.SENSOR_FAULT], [Level.SENSOR_FAULT]), stuck    # no flapping
     assert int(diag_values(h.find_diagnostic(': imu'))['rejected_stamp_not_advancing']) >= 150
-    n = len(h.received[topics.LEVEL])
+    n = len(h.received[topics.STATE])
     run(h, 0.3)                                            # advancing again: still held
     assert set(h.levels()[n:]) == {Level.SENSOR_FAULT}
     run(h, 0.4)
@@ -97,7 +97,7 @@ def test_a_resent_sample_does_not_clear_a_held_danger(make):
     run(h, 0.1, roll=math.radians(40.0))                   # WARNING figures, DANGER held (min_hold_s 1 s)
     last = h.sim_ns
     h.advance(DT)
-    n = len(h.received[topics.LEVEL])
+    n = len(h.received[topics.STATE])
     h.publish_imu(math.radians(40.0), stamp_ns=last)       # the same sample again
     h.spin_for(0.05)
     assert h.levels()[n:] == [Level.DANGER], h.levels()[n:]
@@ -135,7 +135,7 @@ def test_a_future_stamp_does_not_disable_the_black_box(make, tmp_path):
     h.publish_imu(0.0, stamp_ns=h.sim_ns + 365 * 86400 * 10**9)     # a year ahead
     run(h, 0.3)
     run(h, 1.5, roll=math.radians(40.0))                   # WARNING
-    n = len(h.received[topics.LEVEL])
+    n = len(h.received[topics.STATE])
     run(h, 2.0, roll=DANGER_ROLL)                          # WARNING -> DANGER, then past the post window
     assert Level.WARNING in h.levels()[:n] and Level.DANGER in h.levels()[n:]
     assert int(diag_values(h.find_diagnostic(': imu'))['rejected_stamp_ahead']) == 1
@@ -186,4 +186,4 @@ def test_outputs_carry_the_base_frame(make):
     h = make({'base_frame': 'chassis'})
     run(h, 0.2)
     h.spin_for(0.05)
-    assert {rx.msg.header.frame_id for rx in h.received[topics.TILT]} == {'chassis'}
+    assert {rx.msg.header.frame_id for rx in h.received[topics.STATE]} == {'chassis'}

@@ -28,9 +28,8 @@ def drive(context, speed, yaw_rate, seconds=2.0):
             h.publish_imu(ROLL, speed=speed, yaw_rate=yaw_rate)
         h.spin_for(0.05)
         levels = [lv for lv in h.levels() if lv != Level.SENSOR_FAULT]
-        margin = h.received[topics.STATIC_MARGIN][-1].msg.data
-        tilt = h.received[topics.TILT][-1].msg.vector
-        max_speed = h.received[topics.MAX_SPEED][-1].msg.data
+        state = h.received[topics.STATE][-1].msg
+        margin, tilt, max_speed = state.static_margin_deg, state, state.max_speed_m_s
         est = h.node.monitor.filter.state()
         return levels, margin, tilt, max_speed, est
     finally:
@@ -42,8 +41,8 @@ def test_left_turn_on_slope_raises_level_standstill_stays_ok(context):
     turn_levels, turn_margin, turn_tilt, turn_vmax, est = drive(context, 5.0, 0.5)
 
     # the estimator sees the same roll in both cases and the turn's speed and yaw rate
-    assert math.degrees(still_tilt.x) == pytest.approx(25.0, abs=1.0)
-    assert math.degrees(turn_tilt.x) == pytest.approx(25.0, abs=1.5)
+    assert math.degrees(still_tilt.roll_rad) == pytest.approx(25.0, abs=1.0)
+    assert math.degrees(turn_tilt.roll_rad) == pytest.approx(25.0, abs=1.5)
     assert est.speed == pytest.approx(5.0, abs=0.3) and est.yaw_rate == pytest.approx(0.5, abs=0.05)
 
     assert set(still_levels) == {Level.OK}, still_levels
@@ -52,5 +51,5 @@ def test_left_turn_on_slope_raises_level_standstill_stays_ok(context):
     assert max(turn_levels) >= Level.CAUTION, turn_levels
     assert turn_levels[-1] >= Level.CAUTION
     assert turn_margin < still_margin - 8.0, (turn_margin, still_margin)
-    assert math.degrees(turn_tilt.z) > math.degrees(still_tilt.z) + 8.0      # effective tilt
+    assert turn_tilt.tilt_deg > still_tilt.tilt_deg + 8.0      # effective tilt
     assert turn_vmax < 5.0                                                     # advised to slow down

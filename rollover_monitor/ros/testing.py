@@ -134,6 +134,9 @@ class Harness:
             params['blackbox.directory'] = self._tmp.name
         if sim_time:
             params['use_sim_time'] = True
+        # one /rollover/state per IMU sample (the tests' IMU runs at 200 Hz): behaviour tests read
+        # the level of every step; the default 50 Hz is tested on its own
+        params.setdefault('output_rate_hz', 1000.0)
         overrides = [Parameter(k, value=v) for k, v in params.items()]
         factory = node_factory or RolloverMonitorNode
         self.node = factory(context=context, parameter_overrides=overrides)
@@ -244,10 +247,11 @@ class Harness:
 
     # ------------------------------------------------------------ outputs
     def levels(self) -> list:
-        return [rx.msg.data for rx in self.received[topics.LEVEL]]
+        """The level of every /rollover/state received."""
+        return [rx.msg.level for rx in self.received[topics.STATE]]
 
     def level_sequence(self) -> list:
-        """Distinct consecutive levels received on /rollover/level."""
+        """Distinct consecutive levels received on /rollover/state."""
         out = []
         for lv in self.levels():
             if not out or out[-1] != lv:
