@@ -60,7 +60,7 @@ def test_every_param_declared_with_description_and_range(harness):
         if p.read_only:
             assert d.description.endswith('[read-only]')
         value = node.get_parameter(p.name).value
-        if p.name in ('can.enabled', 'inputs.require_speed', 'blackbox.directory'):   # set by the fixture
+        if p.name in ('can.enabled', 'inputs.require_speed', 'blackbox.directory', 'output_rate_hz'):   # set by the fixture
             continue
         if isinstance(p.default, list):
             assert list(value) == p.default

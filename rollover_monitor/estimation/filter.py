@@ -132,6 +132,7 @@ _RECOVERY_STATES = {
     'can_speed': (I_V, I_A),
 }
 _MIN_COS_PITCH = 1e-3
+_EYE = np.eye(10)
 
 
 @dataclass(frozen=True)
@@ -281,6 +282,9 @@ class RollFilter:
         self._speed_age_ns = int(round(cfg.speed_init_max_age_s * 1e9))
         self.counters = _new_counters()
         self._q_cache: dict = {}
+        self._innov: dict = {}
+        #: True: every update through filterpy's ExtendedKalmanFilter.update (the reference)
+        self.reference_update = False
         self._ekf = _RollEKF()
         self._last_speed: Optional[tuple[int, float, float]] = None
         self._clear()
@@ -377,12 +381,16 @@ class RollFilter:
                 R6 = np.zeros((6, 6))
                 R6[:3, :3] = r_gyro
                 R6[3:, 3:] = r_accel
-                self._apply(np.vstack((z_g, z_a)), np.vstack((hx_g, hx_a)),
-                            np.vstack((H_g, H_a)), R6)
+                innov = None
+                if 'gyro' in self._innov and 'accel' in self._innov:     # both on the same P
+                    (pht_g, s_g, _), (pht_a, s_a, _) = self._innov['gyro'], self._innov['accel']
+                    S6 = np.block([[s_g, H_g @ pht_a], [H_a @ pht_g, s_a]])   # the gates' blocks
+                    innov = (np.hstack((pht_g, pht_a)), S6, np.linalg.inv(S6))
+                self._apply(np.vstack((z_g, z_a)), np.vstack((hx_g, hx_a)), np.vstack((H_g, H_a)), R6, innov)
             elif g_ok:
-                self._apply(z_g, hx_g, H_g, r_gyro)
+                self._apply(z_g, hx_g, H_g, r_gyro, self._innov['gyro'])
             elif a_ok:
-                self._apply(z_a, hx_a, H_a, r_accel)
+                self._apply(z_a, hx_a, H_a, r_accel, self._innov['accel'])
             for name, ok in (('gyro', g_ok), ('accel', a_ok)):
                 if ok:
                     self.counters[f'{name}_accepted'] += 1
@@ -440,7 +448,7 @@ class RollFilter:
             z, hx, r = np.array([[value]]), self._ekf.x[idx:idx + 1].copy(), np.array([[var]])
             ok, nis, note = self._gate(name, z - hx, h, r)
             if ok:
-                self._apply(z, hx, h, r)
+                self._apply(z, hx, h, r, self._innov[name])
                 self.counters[f'{name}_accepted'] += 1
         except (np.linalg.LinAlgError, ValueError, FloatingPointError, ZeroDivisionError,
                 OverflowError) as exc:
@@ -693,9 +701,13 @@ class RollFilter:
 
     def _gate(self, name: str, y: np.ndarray, H: np.ndarray,
               R: np.ndarray) -> tuple[bool, float, str]:
-        """NIS gate of innovation ``y``; returns (fuse it, nis, note).  Counts rejections."""
-        S = H @ self._ekf.P @ H.T + R
-        nis = float((y.T @ np.linalg.solve(S, y))[0, 0])
+        """NIS gate of innovation ``y``; returns (fuse it, nis, note).  Counts rejections.
+        P·Hᵀ, S and S⁻¹ are kept (``self._innov[name]``) for the update that follows."""
+        PHT = self._ekf.P @ H.T
+        S = H @ PHT + R
+        S_inv = np.linalg.inv(S)
+        self._innov[name] = (PHT, S, S_inv)
+        nis = float((y.T @ S_inv @ y)[0, 0])
         if not math.isfinite(nis):
             raise FloatingPointError(f'{name}: NIS not finite')
         threshold = self._gate_nis[y.shape[0]]
@@ -708,16 +720,32 @@ class RollFilter:
             self.counters[f'{name}_rejected'] += 1
             return False, nis, f'{name} gated (NIS {nis:.1f} > {threshold:.1f})'
         self._inflate(_RECOVERY_STATES[name])
+        PHT = self._ekf.P @ H.T            # P changed: the update needs the new S
+        S = H @ PHT + R
+        self._innov[name] = (PHT, S, np.linalg.inv(S))
         self._consecutive[name] = 0
         self.counters[f'{name}_gate_recovered'] += 1
         return True, nis, f'{name} gate recovery after {limit} rejections'
 
-    def _apply(self, z: np.ndarray, hx: np.ndarray, H: np.ndarray, R: np.ndarray) -> None:
-        """filterpy's EKF update (Joseph form) with a precomputed linearisation."""
-        self._ekf.update(z, HJacobian=lambda _x: H, Hx=lambda _x: hx, R=R)
+    def _apply(self, z: np.ndarray, hx: np.ndarray, H: np.ndarray, R: np.ndarray,
+               innov: Optional[tuple] = None) -> None:
+        """filterpy's EKF update (Joseph form) with a precomputed linearisation. With ``innov``
+        = (P·Hᵀ, S, S⁻¹) of the gate, the same equations (K = P·Hᵀ·S⁻¹, x += K·y,
+        P = (I−KH)·P·(I−KH)ᵀ + K·R·Kᵀ) without computing S again; ``reference_update`` runs
+        filterpy's own (test/test_filter_update.py: equal within 1e-9)."""
+        ekf = self._ekf
+        if innov is None or self.reference_update:
+            ekf.update(z, HJacobian=lambda _x: H, Hx=lambda _x: hx, R=R)
+            return
+        PHT, _S, S_inv = innov
+        K = PHT @ S_inv
+        ekf.x = ekf.x + K @ (z - hx)
+        I_KH = _EYE - K @ H
+        ekf.P = I_KH @ ekf.P @ I_KH.T + K @ R @ K.T
 
     def _inflate(self, states: tuple) -> None:
         """Re-initialise the uncertainty of ``states`` (decorrelated; P stays PSD)."""
+        self._innov.clear()                # computed with the old P
         P = self._ekf.P.copy()
         for i in states:
             var = max(P[i, i], _RECOVERY_STD[i] ** 2)
