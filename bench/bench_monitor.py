@@ -52,7 +52,7 @@ def synth(n, seed=7):
         gyro = np.array([p, q, r]) + rng.normal(0, 0.003, 3)
         accel = np.array([0.0, G * math.sin(roll) + v * r, G * math.cos(roll) - v * q]) + rng.normal(0, 0.05, 3)
         stamp = t0 + k * dt_ns
-        imu.append(ImuSample(stamp, gyro, accel))
+        imu.append(ImuSample(stamp, gyro.tolist(), accel.tolist()))     # as the shells build them
         speed.append(ScalarMeasurement(stamp, 'speed', v + rng.normal(0, 0.05)) if k % 10 == 0 else None)
     return imu, speed
 

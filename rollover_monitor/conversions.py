@@ -33,8 +33,8 @@ def _vec(v):
 def imu_sample(msg) -> ImuSample:
     """sensor_msgs/Imu -> ImuSample; covariance element 0 == -1 or NaN means 'not provided'."""
     return ImuSample(stamp_ns=stamp_ns_of(msg), gyro=_vec(msg.angular_velocity), accel=_vec(msg.linear_acceleration),
-                     gyro_cov=covariance_or_none(list(msg.angular_velocity_covariance)),
-                     accel_cov=covariance_or_none(list(msg.linear_acceleration_covariance)))
+                     gyro_cov=covariance_or_none(msg.angular_velocity_covariance),
+                     accel_cov=covariance_or_none(msg.linear_acceleration_covariance))
 
 
 def slope_measurements(msg) -> list:

@@ -214,6 +214,14 @@ def _is_stamp(stamp: Any) -> bool:
 
 
 def _vec3(value: Any) -> Optional[np.ndarray]:
+    if type(value) is list and len(value) == 3:      # the shells' form: three floats
+        try:
+            a, b, c = float(value[0]), float(value[1]), float(value[2])
+        except (TypeError, ValueError):
+            return None
+        if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+            return None
+        return np.array((a, b, c))
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -316,19 +324,20 @@ class RollFilter:
                 lateral_accel=nan, lateral_specific_force=self._last_fy,
                 gyro_bias=np.full(3, nan), roll_std=nan, roll_rate_std=nan, pitch_std=nan,
                 speed_std=nan)
-        x = self._ekf.x[:, 0]
-        d = np.diag(self._ekf.P)
-        roll, pitch = float(x[I_ROLL]), float(x[I_PITCH])
+        x = self._ekf.x[:, 0].tolist()     # plain floats: no numpy scalar per field
+        P = self._ekf.P
+        d = {i: float(P[i, i]) for i in (I_ROLL, I_P, I_PITCH, I_V)}
+        roll, pitch = x[I_ROLL], x[I_PITCH]
         cp = math.cos(pitch)
         cp = math.copysign(max(abs(cp), _MIN_COS_PITCH), cp)
         roll_dot = float(x[I_P] + (math.sin(pitch) / cp)
                          * (x[I_Q] * math.sin(roll) + x[I_R] * math.cos(roll)))
         return Estimate(
             stamp_ns=self._stamp, initialised=True, roll=roll, pitch=pitch,
-            roll_rate=float(x[I_P]), pitch_rate=float(x[I_Q]), yaw_rate=float(x[I_R]),
-            roll_angle_rate=roll_dot, speed=float(x[I_V]), long_accel=float(x[I_A]),
-            lateral_accel=float(x[I_V] * x[I_R]), lateral_specific_force=self._last_fy,
-            gyro_bias=x[I_BX:I_BZ + 1].copy(),
+            roll_rate=x[I_P], pitch_rate=x[I_Q], yaw_rate=x[I_R],
+            roll_angle_rate=roll_dot, speed=x[I_V], long_accel=x[I_A],
+            lateral_accel=x[I_V] * x[I_R], lateral_specific_force=self._last_fy,
+            gyro_bias=np.array(x[I_BX:I_BZ + 1]),
             roll_std=math.sqrt(max(d[I_ROLL], 0.0)), roll_rate_std=math.sqrt(max(d[I_P], 0.0)),
             pitch_std=math.sqrt(max(d[I_PITCH], 0.0)), speed_std=math.sqrt(max(d[I_V], 0.0)))
 
@@ -384,7 +393,10 @@ class RollFilter:
                 innov = None
                 if 'gyro' in self._innov and 'accel' in self._innov:     # both on the same P
                     (pht_g, s_g, _), (pht_a, s_a, _) = self._innov['gyro'], self._innov['accel']
-                    S6 = np.block([[s_g, H_g @ pht_a], [H_a @ pht_g, s_a]])   # the gates' blocks
+                    S6 = np.empty((6, 6))                                       # the gates' blocks
+                    S6[:3, :3], S6[3:, 3:] = s_g, s_a
+                    S6[:3, 3:] = H_g @ pht_a
+                    S6[3:, :3] = S6[:3, 3:].T
                     innov = (np.hstack((pht_g, pht_a)), S6, np.linalg.inv(S6))
                 self._apply(np.vstack((z_g, z_a)), np.vstack((hx_g, hx_a)), np.vstack((H_g, H_a)), R6, innov)
             elif g_ok:
@@ -471,9 +483,9 @@ class RollFilter:
         accel = _vec3(getattr(sample, 'accel', None))
         if accel is None:
             return 'accel is not 3 finite numbers'
-        if np.any(np.abs(gyro) >= cfg.gyro_saturation):
+        if max(abs(v) for v in gyro.tolist()) >= cfg.gyro_saturation:
             return f'gyro saturated (|w| >= {cfg.gyro_saturation} rad/s)'
-        if np.any(np.abs(accel) >= cfg.accel_saturation):
+        if max(abs(v) for v in accel.tolist()) >= cfg.accel_saturation:
             return f'accel saturated (|f| >= {cfg.accel_saturation} m/s^2)'
         ok_g, cov_g = _cov3(getattr(sample, 'gyro_cov', None))
         ok_a, cov_a = _cov3(getattr(sample, 'accel_cov', None))
@@ -593,7 +605,8 @@ class RollFilter:
         return UpdateResult(False, 'numerical_reset', detail=why)
 
     def _healthy(self) -> bool:
-        return bool(np.all(np.isfinite(self._ekf.x)) and np.all(np.isfinite(self._ekf.P)))
+        # one sum each: finite exactly when every element is (an inf or NaN carries through)
+        return math.isfinite(float(self._ekf.x.sum()) + float(self._ekf.P.sum()))
 
     def _predict(self, dt_total: float) -> None:
         steps = max(1, math.ceil(dt_total / self._cfg.max_predict_step_s - 1e-9))

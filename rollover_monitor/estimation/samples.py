@@ -71,6 +71,18 @@ def covariance_or_none(values: Sequence[float] | np.ndarray | None):
     if values is None:
         return None
     try:
+        if len(values) == 9:           # the usual cases without building an array
+            first = float(values[0])
+            if first == -1.0 or math.isnan(first):
+                return NOT_PROVIDED
+            if isinstance(values, np.ndarray) and values.dtype == np.float64:
+                if not values.any():
+                    return None
+            elif not any(float(v) != 0.0 for v in values):
+                return None
+    except (TypeError, ValueError):
+        return None
+    try:
         arr = np.asarray(values, dtype=float).reshape(-1)
     except (TypeError, ValueError):
         return None
