@@ -10,6 +10,7 @@ import rclpy
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 
 from rollover_monitor import conversions, topics
 from rollover_monitor.monitor import DIAG_OK, DIAG_WARN, Diagnostic, Monitor, diagnostic_strings
@@ -25,6 +26,8 @@ from rollover_monitor.ros.parameters import (ConfigurationError, ParameterGuard,
 from rollover_monitor.settings import NODE_NAME, SettingsError, build_settings
 from rollover_monitor.tractor import load_tractor
 
+#: IMU subscription queue: 0.2 s at 1 kHz
+IMU_QUEUE_DEPTH = 200
 _CAN_KIND = {t: k for t, k in conversions.TOPIC_KINDS.items() if t != topics.IMU}
 
 
@@ -57,7 +60,13 @@ class RolloverMonitorNode(Node):
         sub = self.create_subscription
         lost = {name: SubscriptionEventCallbacks(message_lost=lambda info, n=name: self._on_lost(n, info))
                 for name in ('imu', 'speed', 'slope')}
-        sub(message_class(topics.INPUT_TOPICS[topics.IMU]), topics.IMU, self._on_imu, qos_for_topic(topics.IMU),
+        # Best effort like qos_profile_sensor_data, with a deeper queue than its 5: a node not
+        # scheduled for a few ms (a busy machine) then still gets every sample of a 1 kHz IMU
+        # and runs each through the filter, instead of DDS dropping them.
+        base = qos_for_topic(topics.IMU)
+        imu_qos = QoSProfile(history=base.history, depth=IMU_QUEUE_DEPTH, reliability=base.reliability,
+                             durability=base.durability)
+        sub(message_class(topics.INPUT_TOPICS[topics.IMU]), topics.IMU, self._on_imu, imu_qos,
             event_callbacks=lost['imu'])
         # CAN values come either from the node's own bus reader (can.enabled: it publishes /can/*
         # and feeds the monitor directly) or from /can/* topics (another CAN driver, bag playback).
