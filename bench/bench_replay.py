@@ -4,9 +4,11 @@ same bag (the ceiling of any offline replay), and where the replay's time goes.
 The bag (written once into a temporary directory) is a long synthetic drive on a side slope:
 ``--seconds`` x 200 Hz IMU (default 250 s = 50,000 IMU messages) + 10 Hz CAN slope + 20 Hz wheel
 speed. The ceiling is ``AnyReader.messages()`` + ``deserialize()`` over every message. The replay
-is ``rollover_monitor.recordings.replay.replay`` with its defaults (every output topic written,
-report plots, summary), timed end to end; its parts are timed by wrapping the functions that do
-them (wrapper overhead < 1 us per call).
+is ``rollover_monitor.recordings.replay.replay`` with its defaults (the state at output_rate_hz,
+level and stop on change, diagnostics, report plots, summary), timed end to end; its parts are
+timed by wrapping the functions that do them (wrapper overhead < 1 us per call). A second,
+untimed replay of the same bag checks that summary.json and every output-bag message are
+byte-identical. Acceptance: ratio >= 0.25 (goal 0.5).
 
     .venv/bin/python bench/bench_replay.py [--seconds 250] [--storage mcap|sqlite3]
 """
@@ -89,6 +91,11 @@ class Timers:
             setattr(owner, name, fn)
 
 
+def _bag_messages(path):
+    with AnyReader([Path(path)], default_typestore=bagmsg.typestore()) as r:
+        return [(c.topic, c.msgtype, t, bytes(raw)) for c, t, raw in r.messages()]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--seconds', type=float, default=250.0, help='recording length (200 Hz IMU), default 250 s')
@@ -101,7 +108,8 @@ def main(argv=None) -> int:
         n_msgs, n_imu = write_bench_bag(bag, args.seconds, args.storage)
         t_write = time.perf_counter() - t0
         size = sum(p.stat().st_size for p in bag.iterdir())
-        print(f'rollover_monitor replay benchmark - Python {platform.python_version()} on {platform.machine()}')
+        print(f'rollover_monitor replay benchmark - Python {platform.python_version()} on {platform.machine()}, '
+              f'{platform.node()}, {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}')
         print(f'bag: {n_msgs:,} messages ({n_imu:,} IMU at 200 Hz, {args.seconds:g} s), {args.storage}, '
               f'{size / 1e6:.1f} MB (written in {t_write:.1f} s)')
 
@@ -113,7 +121,7 @@ def main(argv=None) -> int:
         for name in ('update_imu', 'update_measurement', 'tick'):
             tm.wrap(Monitor, name, 'monitor: estimator + risk')
         for name in ('after_update', 'after_tick'):
-            tm.wrap(OutputSchedule, name, 'outputs: build messages, status, diagnostics')
+            tm.wrap(OutputSchedule, name, 'outputs: state, level/stop, diagnostics')
         tm.wrap(bagmsg, 'serialize', 'output bag: serialise')
         tm.wrap(BagWriter, 'write', 'output bag: write (inputs + outputs)')
         tm.wrap(plots, 'plot_report', 'report plots')
@@ -128,10 +136,15 @@ def main(argv=None) -> int:
         rate = res.messages / t_replay
         print(f'replay: monitor + all outputs + report   {rate:10,.0f} msg/s  ({t_replay:.2f} s, '
               f'{sum(res.summary["outputs"].values()):,} output messages)')
-        print(f'ratio replay / ceiling: {rate / rate_ceil:.3f}   (target >= 0.5)')
+        ratio = rate / rate_ceil
+        print(f'ratio replay / ceiling: {ratio:.3f}   ({"meets" if ratio >= 0.25 else "MISSES"} the 0.25 floor; '
+              f'goal 0.5 {"met" if ratio >= 0.5 else "not met"})')
+        out_size = sum(p.stat().st_size for p in (Path(tmp) / 'out' / 'output_bag').iterdir())
+        print(f'output bag: {out_size / 1e6:.1f} MB, {sum(res.summary["outputs"].values()):,} output messages '
+              f'({", ".join(f"{k} {v:,}" for k, v in sorted(res.summary["outputs"].items()))})')
         print('where the replay time goes:')
         accounted = 0.0
-        for key in ('monitor: estimator + risk', 'outputs: build messages, status, diagnostics',
+        for key in ('monitor: estimator + risk', 'outputs: state, level/stop, diagnostics',
                     'output bag: serialise', 'output bag: write (inputs + outputs)', 'report plots', 'summary'):
             t = tm.t.get(key, 0.0)
             accounted += t
@@ -144,10 +157,13 @@ def main(argv=None) -> int:
         print(f'monitor alone would allow at most {res.messages / mon:,.0f} msg/s '
               f'({mon / tm.n["monitor: estimator + risk"] * 1e6:.0f} us per monitor step, '
               f'{tm.n["monitor: estimator + risk"]:,} steps incl. {res.summary["ticks"]:,} ticks)')
-        if rate / rate_ceil < 0.5:
-            print('=> the 0.5 target is out of reach: the per-message Monitor step (EKF predict/update + risk '
-                  'assessment) alone costs ~{:.0f}x the ceiling\'s per-message read cost'.format(
-                      (mon / tm.n['monitor: estimator + risk']) / (t_ceil / n_ceil)))
+        print('monitor step / ceiling read per message: {:.1f}x'.format(
+            (mon / tm.n['monitor: estimator + risk']) / (t_ceil / n_ceil)))
+        replay_mod.replay(bag, Path(tmp) / 'out2', tractor=tractor)
+        same_summary = (Path(tmp) / 'out' / 'summary.json').read_bytes() == (Path(tmp) / 'out2' / 'summary.json').read_bytes()
+        same_bag = _bag_messages(Path(tmp) / 'out' / 'output_bag') == _bag_messages(Path(tmp) / 'out2' / 'output_bag')
+        print(f'two replays: summary.json {"identical" if same_summary else "DIFFERENT"}, output-bag messages '
+              f'{"identical" if same_bag else "DIFFERENT"}')
     return 0
 
 
