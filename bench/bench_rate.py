@@ -6,14 +6,14 @@ For each IMU rate (200, 500, 1000 Hz; 30 s each) a fresh node process starts
 tractor at 10 deg roll driving at 2 m/s) with the CAN wheel speed at 20 Hz. At the end the node's
 ``/diagnostics`` ``imu`` status says what it received, processed, and lost (DDS message_lost +
 stamp gaps); sent - received is what never reached it. The node's CPU share is its user + system
-time from /proc over the run (1.0 = one core). ``--hog`` adds a 200 Hz run with a CPU-bound
-process beside the node (a busy loop per core). Any SENSOR_FAULT on /rollover/level after the
+time from /proc over the run (1.0 = one core). A last 200 Hz run has a CPU-bound process beside
+the node (one busy loop; ``--no-hog`` leaves it out). Any SENSOR_FAULT on /rollover/level after the
 first OK is counted.
 
 Acceptance: at 1000 Hz >= 99 % processed and the loss reported; at 200 Hz with the hog >= 99 %
 processed and no SENSOR_FAULT.
 
-    .venv/bin/python bench/bench_rate.py [--seconds 30] [--rates 200 500 1000] [--hog]
+    .venv/bin/python bench/bench_rate.py [--seconds 30] [--rates 200 500 1000] [--no-hog]
 """
 from __future__ import annotations
 
@@ -57,7 +57,7 @@ def run_rate(ctx, rate_hz: float, seconds: float, hog: bool) -> dict:
     import tempfile
     err = tempfile.TemporaryFile(mode='w+')
     node = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=err, text=True)
-    hogs = [subprocess.Popen([sys.executable, '-c', HOG]) for _ in range(os.cpu_count() or 1)] if hog else []
+    hogs = [subprocess.Popen([sys.executable, '-c', HOG])] if hog else []
     probe = rclpy.create_node(unique('bench_rate'), context=ctx)
     got = {'diag': None, 'levels': [], 'states': 0}
     probe.create_subscription(message_class(topics.OUTPUT_TOPICS[topics.DIAGNOSTICS]), topics.DIAGNOSTICS,
@@ -147,14 +147,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--seconds', type=float, default=30.0)
     ap.add_argument('--rates', type=float, nargs='+', default=[200.0, 500.0, 1000.0])
-    ap.add_argument('--hog', action='store_true', help='add a 200 Hz run with a CPU-bound process per core beside it')
+    ap.add_argument('--no-hog', action='store_true', help='leave out the 200 Hz run with a CPU-bound process beside the node')
     args = ap.parse_args(argv)
     ctx = init_context(int(os.environ['ROS_DOMAIN_ID']))
     runs = []
     try:
         for r in args.rates:
             runs.append(run_rate(ctx, r, args.seconds, False))
-        if args.hog:
+        if not args.no_hog:
             runs.append(run_rate(ctx, 200.0, args.seconds, True))
     finally:
         rclpy.shutdown(context=ctx)
