@@ -89,6 +89,7 @@ def run_rate(ctx, rate_hz: float, seconds: float, hog: bool) -> dict:
         sent = 0
         period = 1.0 / rate_hz
         t_start = time.monotonic()
+        ros_t0 = clock.now().nanoseconds
         cpu0 = None
         phase_end = t_start + 1.0 + seconds
         k = 0
@@ -103,7 +104,9 @@ def run_rate(ctx, rate_hz: float, seconds: float, hog: bool) -> dict:
             if now < next_t:
                 time.sleep(min(next_t - now, 0.002))
                 continue
-            stamp = clock.now().nanoseconds
+            # stamped on the IMU's own steady grid (a real IMU's clock), not on when this
+            # process got round to publishing
+            stamp = ros_t0 + int(round((next_t - t_start) * 1e9))
             imu_pub.publish(imu_message(stamp, ROLL, speed=2.0))
             sent += 1
             if k % max(int(round(rate_hz / 20.0)), 1) == 0:           # CAN wheel speed at 20 Hz
@@ -114,6 +117,7 @@ def run_rate(ctx, rate_hz: float, seconds: float, hog: bool) -> dict:
             if next_t < now - 0.1:                                      # far behind: do not burst
                 next_t = now
         cpu1, wall1 = cpu_s(node.pid), time.monotonic()
+        levels_during_run = len(got['levels'])        # the IMU stops now: the fault after it is not counted
         time.sleep(2.5)                                                 # the next /diagnostics
         diag = got['diag']
         imu = diag_values(diag_status(diag, ': imu')) if diag is not None else {}
@@ -122,7 +126,7 @@ def run_rate(ctx, rate_hz: float, seconds: float, hog: bool) -> dict:
                       received=int(imu.get('received', 0)), processed=int(imu.get('processed', 0)),
                       lost=int(imu.get('lost', 0)), missed=int(imu.get('missed_by_stamp_gaps', 0)),
                       states=got['states'])
-        levels = got['levels']
+        levels = got['levels'][:levels_during_run]
         first_ok = next((i for i, lv in enumerate(levels) if lv != 4), None)
         result['sensor_faults'] = 0 if first_ok is None else sum(1 for lv in levels[first_ok:] if lv == 4)
         result['ever_ok'] = first_ok is not None
@@ -163,12 +167,13 @@ def main(argv=None) -> int:
           f'load average {os.getloadavg()[0]:.1f}')
     print()
     print('| IMU rate | beside | sent | achieved Hz | node received | processed | processed / sent | '
-          'lost (DDS) | missed (stamp gaps) | states | SENSOR_FAULT | node CPU |')
+          'never arrived | node reports lost (DDS + stamp gaps) | states | SENSOR_FAULT | node CPU |')
     print('|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
     for r in runs:
         share = r['processed'] / r['sent'] if r['sent'] else 0.0
         print(f"| {r['rate_hz']:g} Hz | {'CPU hog' if r['hog'] else '-'} | {r['sent']} | {r['achieved_hz']:.0f} | "
-              f"{r['received']} | {r['processed']} | {100 * share:.2f} % | {r['lost']} | {r['missed']} | "
+              f"{r['received']} | {r['processed']} | {100 * share:.2f} % | {r['sent'] - r['received']} | "
+              f"{r['lost']} + {r['missed']} | "
               f"{r['states']} | {r['sensor_faults']} | {100 * r['cpu_share']:.0f} % |")
     print()
     print('sent and processed include the 1 s warm-up; node CPU over the measured part (100 % = one core).')
