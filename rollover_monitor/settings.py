@@ -134,6 +134,9 @@ PARAMS: list[Param] = [
           'CAN pitch rejections in a row before it is re-admitted (0: never)'),
     Param('filter.can_speed_gate_recovery', _F.can_speed_gate_recovery,
           'CAN speed rejections in a row before it is re-admitted (0: never)'),
+    Param('output_rate_hz', 50.0, 'rate of /rollover/state (Hz); also sent at once on a level change', 1.0, 1000.0),
+    Param('output_deadline_s', 0.1, 'deadline QoS of /rollover/state: a consumer sees a longer silence as a missed '
+          'deadline (s, at least one output period)', 0.001, 10.0),
     Param('diagnostics.period_s', 1.0, 'period of /diagnostics (s); also sent at once on a level change', 0.05, 10.0, False),
     Param('blackbox.enabled', True, 'write a bag around every WARNING or worse', read_only=False),
     Param('blackbox.pre_s', 10.0, 'seconds kept before the event', 0.0, 120.0),
@@ -270,6 +273,8 @@ class MonitorSettings:
     hardware_id: str = 'tractor'
     base_frame: str = 'base_link'
     imu_frame: str = ''
+    output_rate_hz: float = 50.0
+    output_deadline_s: float = 0.1
 
 
 def _pick(cls, values, prefix):
@@ -291,8 +296,14 @@ def build_settings(values: dict) -> MonitorSettings:
     except ValueError as exc:
         name = getattr(exc, 'field', None)
         raise SettingsError(f'filter.{name}' if name else 'thresholds', str(exc)) from None
+    rate = float(values.get('output_rate_hz', 50.0))
+    deadline = float(values.get('output_deadline_s', 0.1))
+    if deadline * rate < 1.0:
+        raise SettingsError('output_deadline_s', f'{deadline:g} s is shorter than one output period '
+                            f'(1 / output_rate_hz = {1.0 / rate:g} s)')
     return MonitorSettings(filter=filt, thresholds=th, advice=_pick(SpeedAdvice, values, 'advice.'),
                            inputs=_pick(InputPolicy, values, 'inputs.'),
                            hardware_id=str(values.get('hardware_id', 'tractor')),
                            base_frame=str(values.get('base_frame', 'base_link')),
-                           imu_frame=str(values.get('imu_frame', '')))
+                           imu_frame=str(values.get('imu_frame', '')),
+                           output_rate_hz=rate, output_deadline_s=deadline)

@@ -466,14 +466,14 @@ def test_outputs_are_logged_at_or_after_their_input_with_offered_qos(tmp_path, t
     assert res.complete
     with AnyReader([tmp_path / 'out' / 'output_bag']) as r:
         last_imu_log = None
-        tilts = 0
+        states = 0
         for conn, log_ns, raw in r.messages():
             if conn.topic == topics.IMU:
                 last_imu_log = log_ns
-            elif conn.topic == topics.TILT:
+            elif conn.topic == topics.STATE:
                 assert last_imu_log is not None and log_ns >= last_imu_log
-                tilts += 1
-        assert tilts > 100
+                states += 1
+        assert states > 50          # 2 s at output_rate_hz = 50
         qos = {c.topic: c.ext.offered_qos_profiles for c in r.connections}
     assert qos[topics.LEVEL][0].durability.name == 'TRANSIENT_LOCAL' and qos[topics.LEVEL][0].depth == 1
     assert qos[topics.IMU][0].reliability.name == 'BEST_EFFORT'

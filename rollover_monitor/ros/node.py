@@ -10,6 +10,7 @@ import rclpy
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 
 from rollover_monitor import conversions, topics
 from rollover_monitor.monitor import DIAG_OK, DIAG_WARN, Diagnostic, Monitor, diagnostic_strings
@@ -25,6 +26,8 @@ from rollover_monitor.ros.parameters import (ConfigurationError, ParameterGuard,
 from rollover_monitor.settings import NODE_NAME, SettingsError, build_settings, check_params_files
 from rollover_monitor.tractor import load_tractor
 
+#: IMU subscription queue: 0.2 s at 1 kHz
+IMU_QUEUE_DEPTH = 200
 _CAN_KIND = {t: k for t, k in conversions.TOPIC_KINDS.items() if t != topics.IMU}
 
 
@@ -54,7 +57,8 @@ class RolloverMonitorNode(Node):
                                  extra_diagnostics=self._shell_diagnostics)
         self.blackbox = BlackBoxHook(self.values, self.get_logger())
         can_enabled = bool(self.values['can.enabled'])
-        self.outputs = Outputs(self, self.blackbox, can_topics=can_enabled)
+        self.outputs = Outputs(self, self.blackbox, can_topics=can_enabled,
+                               state_deadline_s=settings.output_deadline_s)
         self.params = ParameterGuard(self, self.values, self._on_parameter)
 
         sub = self.create_subscription
@@ -62,8 +66,14 @@ class RolloverMonitorNode(Node):
                 for name in ('imu', 'speed', 'slope')}
         # Topics relative to the node's namespace (imu/data, can/..., rollover/...); /diagnostics
         # stays absolute (topics.ros_name).
-        sub(message_class(topics.INPUT_TOPICS[topics.IMU]), topics.ros_name(topics.IMU), self._on_imu,
-            qos_for_topic(topics.IMU), event_callbacks=lost['imu'])
+        # The IMU: best effort like qos_profile_sensor_data, with a deeper queue than its 5: a node
+        # not scheduled for a few ms (a busy machine) then still gets every sample of a 1 kHz IMU
+        # and runs each through the filter, instead of DDS dropping them.
+        base = qos_for_topic(topics.IMU)
+        imu_qos = QoSProfile(history=base.history, depth=IMU_QUEUE_DEPTH, reliability=base.reliability,
+                             durability=base.durability)
+        sub(message_class(topics.INPUT_TOPICS[topics.IMU]), topics.ros_name(topics.IMU), self._on_imu, imu_qos,
+            event_callbacks=lost['imu'])
         # CAN values come either from the node's own bus reader (can.enabled: it publishes /can/*
         # and feeds the monitor directly) or from /can/* topics (another CAN driver, bag playback).
         # Never both: the node would otherwise receive its own publications and count each twice.
@@ -145,6 +155,7 @@ class RolloverMonitorNode(Node):
     def _node_diagnostic(self):
         errors = sum(self.callback_errors.values())
         values = {'callback_errors': errors, 'published': self.outputs.published,
+                  'state_deadlines_missed': self.outputs.deadlines_missed,
                   'parameter_changes': self.params.applied, 'parameter_rejections': self.params.rejected,
                   'tick_period_s': f'{self.tick_period_s:g}', 'use_sim_time': self.get_parameter('use_sim_time').value,
                   'can_input': self.can.description if self.can else 'topics'}
