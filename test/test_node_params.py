@@ -70,9 +70,11 @@ def test_every_param_declared_with_description_and_range(harness):
 
 def test_valid_runtime_parameters_accepted_and_applied(harness):
     h = harness
-    for _ in range(60):
+    for _ in range(1000):                   # SENSOR_FAULT until inputs.recovery_hold_s of valid data
         h.publish_imu(0.0)
         h.spin_for(0.005)
+        if h.levels() and h.levels()[-1] == Level.OK:
+            break
     assert h.levels()[-1] == Level.OK
     assert h.received[topics.STATE][-1].msg.max_speed_m_s == pytest.approx(3.0)
     res = set_params(h, advice__max_speed=2.0, diagnostics__period_s=0.2, blackbox__enabled=False)

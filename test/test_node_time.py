@@ -134,7 +134,9 @@ def test_a_future_stamp_does_not_disable_the_black_box(make, tmp_path):
     h.advance(DT)
     h.publish_imu(0.0, stamp_ns=h.sim_ns + 365 * 86400 * 10**9)     # a year ahead
     run(h, 0.3)
-    run(h, 1.5, roll=math.radians(40.0))                   # WARNING
+    # WARNING: a roll step with a still gyro is first gated as a bump (filter.accel_gate_recovery)
+    # and then converges over a few seconds
+    run(h, 4.0, roll=math.radians(40.0))
     n = len(h.received[topics.STATE])
     run(h, 2.0, roll=DANGER_ROLL)                          # WARNING -> DANGER, then past the post window
     assert Level.WARNING in h.levels()[:n] and Level.DANGER in h.levels()[n:]
