@@ -1,11 +1,17 @@
 """The filter's update with the gate's innovation covariance (S computed once) gives what
 filterpy's ExtendedKalmanFilter.update gives, within 1e-9, on the demo recording and on the
-synthetic tip recording: every IMU sample and CAN value, state and covariance after each."""
+synthetic tip recording: every IMU sample and CAN value, state and covariance after each; and on
+a drive whose sensors disagree: the accelerometer gated (its noise adapting), gate recoveries of
+the gyro (re-initialised states), the wheel speed (opening the slip state) and the CAN roll
+(inflated to admit it)."""
+import math
+
 import numpy as np
 import pytest
 
 from rollover_monitor import conversions
 from rollover_monitor.estimation.filter import RollFilter
+from rollover_monitor.estimation.samples import ImuSample, ScalarMeasurement
 from rollover_monitor.recordings import synthetic
 from rollover_monitor.recordings.bag import BagReader
 from rollover_monitor.settings import build_settings, defaults
@@ -21,14 +27,36 @@ def inputs_of(bag):
                 yield from conversions.input_measurements(kind, reader.deserialize(m.raw, m.msgtype))
 
 
-@pytest.mark.parametrize('which', ['demo', 'tip'])
+def disagreeing_inputs():
+    """10 s at 200 Hz IMU, 20 Hz CAN: a roll step the gyro never saw (the accelerometer gated),
+    a gyro glitch of two samples, a wheel speed jumping 1.5 m/s once the ground speed is gone
+    (slip), a CAN roll 25 deg off."""
+    g = 9.80665
+    for i in range(2000):
+        t = i * 5_000_000
+        roll = math.radians(30.0) if i >= 400 else 0.0
+        gyro = [3.0, 0.0, 0.0] if i in (1500, 1501) else [0.0, 0.0, 0.0]
+        yield ImuSample(t, gyro, [0.0, g * math.sin(roll), g * math.cos(roll)])
+        if i % 10 == 5:
+            if i < 1000:                   # then the radar drops out and the wheels slip
+                yield ScalarMeasurement(t + 1_000_000, 'ground_speed', 3.0)
+            yield ScalarMeasurement(t + 2_000_000, 'wheel_speed', 4.5 if i >= 1000 else 3.0)
+            if i >= 1200:
+                yield ScalarMeasurement(t + 3_000_000, 'roll', roll + math.radians(25.0))
+
+
+@pytest.mark.parametrize('which', ['demo', 'tip', 'disagreeing'])
 def test_update_equals_filterpy_reference(which, tmp_path):
-    bag = ROOT / 'bags' / 'demo' if which == 'demo' else synthetic.write_bag(tmp_path / 'tip', synthetic.tip_messages())
+    if which == 'disagreeing':
+        samples = disagreeing_inputs()
+    else:
+        bag = ROOT / 'bags' / 'demo' if which == 'demo' else synthetic.write_bag(tmp_path / 'tip', synthetic.tip_messages())
+        samples = inputs_of(bag)
     cfg = build_settings(defaults()).filter
     fast, ref = RollFilter(cfg), RollFilter(cfg)
     ref.reference_update = True
     n = worst_x = worst_p = 0.0
-    for sample in inputs_of(bag):
+    for sample in samples:
         if hasattr(sample, 'gyro'):
             a, b = fast.update_imu(sample), ref.update_imu(sample)
         else:
@@ -41,3 +69,7 @@ def test_update_equals_filterpy_reference(which, tmp_path):
     assert n > 1000
     assert worst_x <= 1e-9 and worst_p <= 1e-9, (worst_x, worst_p)
     assert fast.counters == ref.counters
+    if which == 'disagreeing':
+        recovered = {k: v for k, v in fast.counters.items() if k.endswith('_gate_recovered')}
+        assert all(recovered[f'{k}_gate_recovered'] >= 1 for k in ('gyro', 'can_speed', 'can_roll')), recovered
+        assert fast.counters['accel_rejected'] > 0
