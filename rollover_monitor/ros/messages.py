@@ -54,7 +54,6 @@ def state_qos(deadline_s: float) -> QoSProfile:
     return qos
 
 
-
 def qos_profile(kind: str) -> QoSProfile:
     """The QoS profile of a kind of topics.py ('sensor', 'latched', 'diagnostics')."""
     try:
