@@ -60,7 +60,7 @@ def test_every_param_declared_with_description_and_range(harness):
         if p.read_only:
             assert d.description.endswith('[read-only]')
         value = node.get_parameter(p.name).value
-        if p.name in ('can.enabled', 'inputs.require_speed', 'blackbox.directory'):   # set by the fixture
+        if p.name in ('can.enabled', 'inputs.require_speed', 'blackbox.directory', 'output_rate_hz'):   # set by the fixture
             continue
         if isinstance(p.default, list):
             assert list(value) == p.default
@@ -77,7 +77,7 @@ def test_valid_runtime_parameters_accepted_and_applied(harness):
         if h.levels() and h.levels()[-1] == Level.OK:
             break
     assert h.levels()[-1] == Level.OK
-    assert h.received[topics.MAX_SPEED][-1].msg.data == pytest.approx(3.0)
+    assert h.received[topics.STATE][-1].msg.max_speed_m_s == pytest.approx(3.0)
     res = set_params(h, advice__max_speed=2.0, diagnostics__period_s=0.2, blackbox__enabled=False)
     assert all(r.successful for r in res), [r.reason for r in res]
     assert h.node.monitor.risk.advice.max_speed == 2.0
@@ -87,7 +87,7 @@ def test_valid_runtime_parameters_accepted_and_applied(harness):
     for _ in range(20):
         h.publish_imu(0.0)
         h.spin_for(0.005)
-    assert h.received[topics.MAX_SPEED][-1].msg.data == pytest.approx(2.0)
+    assert h.received[topics.STATE][-1].msg.max_speed_m_s == pytest.approx(2.0)
     n = len(h.received[topics.DIAGNOSTICS])
     h.spin_for(0.7)
     assert len(h.received[topics.DIAGNOSTICS]) - n >= 2               # now every 0.2 s

@@ -153,6 +153,7 @@ _RECOVERY_STATES = {
     'can_speed': (I_V, I_S),
 }
 _MIN_COS_PITCH = 1e-3
+_EYE = np.eye(N_STATES)
 
 
 @dataclass(frozen=True)
@@ -236,6 +237,14 @@ def _is_stamp(stamp: Any) -> bool:
 
 
 def _vec3(value: Any) -> Optional[np.ndarray]:
+    if type(value) is list and len(value) == 3:      # the shells' form: three floats
+        try:
+            a, b, c = float(value[0]), float(value[1]), float(value[2])
+        except (TypeError, ValueError):
+            return None
+        if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+            return None
+        return np.array((a, b, c))
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -306,6 +315,9 @@ class RollFilter:
         self._speed_age_ns = int(round(cfg.speed_init_max_age_s * 1e9))
         self.counters = _new_counters()
         self._q_cache: dict = {}
+        self._innov: dict = {}
+        #: True: every update through filterpy's ExtendedKalmanFilter.update (the reference)
+        self.reference_update = False
         self._ekf = _RollEKF()
         self._last_speed: Optional[tuple[int, float, float]] = None
         self._clear()
@@ -337,19 +349,20 @@ class RollFilter:
                 lateral_accel=nan, lateral_specific_force=self._last_fy,
                 gyro_bias=np.full(3, nan), roll_std=nan, roll_rate_std=nan, pitch_std=nan,
                 speed_std=nan)
-        x = self._ekf.x[:, 0]
-        d = np.diag(self._ekf.P)
-        roll, pitch = float(x[I_ROLL]), float(x[I_PITCH])
+        x = self._ekf.x[:, 0].tolist()     # plain floats: no numpy scalar per field
+        P = self._ekf.P
+        d = {i: float(P[i, i]) for i in (I_ROLL, I_P, I_PITCH, I_V)}
+        roll, pitch = x[I_ROLL], x[I_PITCH]
         cp = math.cos(pitch)
         cp = math.copysign(max(abs(cp), _MIN_COS_PITCH), cp)
         roll_dot = float(x[I_P] + (math.sin(pitch) / cp)
                          * (x[I_Q] * math.sin(roll) + x[I_R] * math.cos(roll)))
         return Estimate(
             stamp_ns=self._stamp, initialised=True, roll=roll, pitch=pitch,
-            roll_rate=float(x[I_P]), pitch_rate=float(x[I_Q]), yaw_rate=float(x[I_R]),
-            roll_angle_rate=roll_dot, speed=float(x[I_V]), long_accel=float(x[I_A]),
-            lateral_accel=float(x[I_V] * x[I_R]), lateral_specific_force=self._last_fy,
-            gyro_bias=x[I_BX:I_BZ + 1].copy(),
+            roll_rate=x[I_P], pitch_rate=x[I_Q], yaw_rate=x[I_R],
+            roll_angle_rate=roll_dot, speed=x[I_V], long_accel=x[I_A],
+            lateral_accel=x[I_V] * x[I_R], lateral_specific_force=self._last_fy,
+            gyro_bias=np.array(x[I_BX:I_BZ + 1]),
             roll_std=math.sqrt(max(d[I_ROLL], 0.0)), roll_rate_std=math.sqrt(max(d[I_P], 0.0)),
             pitch_std=math.sqrt(max(d[I_PITCH], 0.0)), speed_std=math.sqrt(max(d[I_V], 0.0)),
             wheel_slip=float(x[I_S]))
@@ -443,12 +456,19 @@ class RollFilter:
                 R6 = np.zeros((6, 6))
                 R6[:3, :3] = r_gyro
                 R6[3:, 3:] = r_accel
-                self._apply(np.vstack((z_g, z_a)), np.vstack((hx_g, hx_a)),
-                            np.vstack((H_g, H_a)), R6)
+                innov = None
+                if 'gyro' in self._innov and 'accel' in self._innov:     # both on the same P
+                    (pht_g, s_g, _), (pht_a, s_a, _) = self._innov['gyro'], self._innov['accel']
+                    S6 = np.empty((6, 6))                                       # the gates' blocks
+                    S6[:3, :3], S6[3:, 3:] = s_g, s_a
+                    S6[:3, 3:] = H_g @ pht_a
+                    S6[3:, :3] = S6[:3, 3:].T
+                    innov = (np.hstack((pht_g, pht_a)), S6, np.linalg.inv(S6))
+                self._apply(np.vstack((z_g, z_a)), np.vstack((hx_g, hx_a)), np.vstack((H_g, H_a)), R6, innov)
             elif g_ok:
-                self._apply(z_g, hx_g, H_g, r_gyro)
+                self._apply(z_g, hx_g, H_g, r_gyro, self._innov['gyro'])
             elif a_ok:
-                self._apply(z_a, hx_a, H_a, r_accel)
+                self._apply(z_a, hx_a, H_a, r_accel, self._innov['accel'])
             for name, ok in (('gyro', g_ok), ('accel', a_ok)):
                 if ok:
                     self.counters[f'{name}_accepted'] += 1
@@ -507,7 +527,7 @@ class RollFilter:
             states = (I_S,) if quantity == 'wheel_speed' else None
             ok, nis, note = self._gate(name, z - hx, h, r, states)
             if ok:
-                self._apply(z, hx, h, r)
+                self._apply(z, hx, h, r, self._innov[name])
                 self.counters[f'{name}_accepted'] += 1
                 if quantity == 'wheel_speed' and abs(float(self._ekf.x[I_S, 0])) > self._cfg.slip_report_m_s:
                     self.counters['wheel_slip_samples'] += 1
@@ -532,9 +552,9 @@ class RollFilter:
         accel = _vec3(getattr(sample, 'accel', None))
         if accel is None:
             return 'accel is not 3 finite numbers'
-        if np.any(np.abs(gyro) >= cfg.gyro_saturation):
+        if max(abs(v) for v in gyro.tolist()) >= cfg.gyro_saturation:
             return f'gyro saturated (|w| >= {cfg.gyro_saturation} rad/s)'
-        if np.any(np.abs(accel) >= cfg.accel_saturation):
+        if max(abs(v) for v in accel.tolist()) >= cfg.accel_saturation:
             return f'accel saturated (|f| >= {cfg.accel_saturation} m/s^2)'
         ok_g, cov_g = _cov3(getattr(sample, 'gyro_cov', None))
         ok_a, cov_a = _cov3(getattr(sample, 'accel_cov', None))
@@ -660,7 +680,8 @@ class RollFilter:
         return UpdateResult(False, 'numerical_reset', detail=why)
 
     def _healthy(self) -> bool:
-        return bool(np.all(np.isfinite(self._ekf.x)) and np.all(np.isfinite(self._ekf.P)))
+        # one sum each: finite exactly when every element is (an inf or NaN carries through)
+        return math.isfinite(float(self._ekf.x.sum()) + float(self._ekf.P.sum()))
 
     def _predict(self, dt_total: float) -> None:
         steps = max(1, math.ceil(dt_total / self._cfg.max_predict_step_s - 1e-9))
@@ -836,9 +857,13 @@ class RollFilter:
 
     def _gate(self, name: str, y: np.ndarray, H: np.ndarray,
               R: np.ndarray, states: Optional[tuple] = None) -> tuple[bool, float, str]:
-        """NIS gate of innovation ``y``; returns (fuse it, nis, note).  Counts rejections."""
-        S = H @ self._ekf.P @ H.T + R
-        nis = float((y.T @ np.linalg.solve(S, y))[0, 0])
+        """NIS gate of innovation ``y``; returns (fuse it, nis, note).  Counts rejections.
+        P·Hᵀ, S and S⁻¹ are kept (``self._innov[name]``) for the update that follows."""
+        PHT = self._ekf.P @ H.T
+        S = H @ PHT + R
+        S_inv = np.linalg.inv(S)
+        self._innov[name] = (PHT, S, S_inv)
+        nis = float((y.T @ S_inv @ y)[0, 0])
         if not math.isfinite(nis):
             raise FloatingPointError(f'{name}: NIS not finite')
         self._nis_sum[name] += nis
@@ -860,14 +885,30 @@ class RollFilter:
             self._inflate_to_admit(states or _RECOVERY_STATES[name], y, H, R, threshold, S)
         else:
             self._inflate(_RECOVERY_STATES[name])
+        self._innov.clear()                # P changed: the update needs the new S
+        PHT = self._ekf.P @ H.T
+        S = H @ PHT + R
+        self._innov[name] = (PHT, S, np.linalg.inv(S))
         self._consecutive[name] = 0
         c[f'{name}_streak'] = 0
         c[f'{name}_gate_recovered'] += 1
         return True, nis, f'{name} gate recovery after {limit} rejections'
 
-    def _apply(self, z: np.ndarray, hx: np.ndarray, H: np.ndarray, R: np.ndarray) -> None:
-        """filterpy's EKF update (Joseph form) with a precomputed linearisation."""
-        self._ekf.update(z, HJacobian=lambda _x: H, Hx=lambda _x: hx, R=R)
+    def _apply(self, z: np.ndarray, hx: np.ndarray, H: np.ndarray, R: np.ndarray,
+               innov: Optional[tuple] = None) -> None:
+        """filterpy's EKF update (Joseph form) with a precomputed linearisation. With ``innov``
+        = (P·Hᵀ, S, S⁻¹) of the gate, the same equations (K = P·Hᵀ·S⁻¹, x += K·y,
+        P = (I−KH)·P·(I−KH)ᵀ + K·R·Kᵀ) without computing S again; ``reference_update`` runs
+        filterpy's own (test/test_filter_update.py: equal within 1e-9)."""
+        ekf = self._ekf
+        if innov is None or self.reference_update:
+            ekf.update(z, HJacobian=lambda _x: H, Hx=lambda _x: hx, R=R)
+            return
+        PHT, _S, S_inv = innov
+        K = PHT @ S_inv
+        ekf.x = ekf.x + K @ (z - hx)
+        I_KH = _EYE - K @ H
+        ekf.P = I_KH @ ekf.P @ I_KH.T + K @ R @ K.T
 
     def _inflate_to_admit(self, states: tuple, y: np.ndarray, H: np.ndarray, R: np.ndarray,
                           threshold: float, S: np.ndarray) -> None:
@@ -908,6 +949,7 @@ class RollFilter:
 
     def _inflate(self, states: tuple) -> None:
         """Re-initialise the uncertainty of ``states`` (decorrelated; P stays PSD)."""
+        self._innov.clear()                # computed with the old P
         P = self._ekf.P.copy()
         for i in states:
             var = max(P[i, i], _RECOVERY_STD[i] ** 2)
