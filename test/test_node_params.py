@@ -84,9 +84,11 @@ def test_valid_runtime_parameters_accepted_and_applied(harness):
     assert h.node.monitor.settings.advice.max_speed == 2.0
     assert h.node.blackbox.enabled is False
     assert h.node.pipeline.schedule.diag_period_ns == 200_000_000
-    for _ in range(20):
+    for _ in range(2000):                    # until a state computed after the change arrives
         h.publish_imu(0.0)
         h.spin_for(0.005)
+        if h.received[topics.STATE][-1].msg.max_speed_m_s == pytest.approx(2.0):
+            break
     assert h.received[topics.STATE][-1].msg.max_speed_m_s == pytest.approx(2.0)
     n = len(h.received[topics.DIAGNOSTICS])
     h.spin_for(0.7)
