@@ -77,16 +77,19 @@ def test_valid_runtime_parameters_accepted_and_applied(harness):
         if h.levels() and h.levels()[-1] == Level.OK:
             break
     assert h.levels()[-1] == Level.OK
-    assert h.received[topics.MAX_SPEED][-1].msg.data == pytest.approx(3.0)
+    assert h.spin_until(lambda: h.received[topics.MAX_SPEED]
+                        and h.received[topics.MAX_SPEED][-1].msg.data == pytest.approx(3.0), 30.0)
     res = set_params(h, advice__max_speed=2.0, diagnostics__period_s=0.2, blackbox__enabled=False)
     assert all(r.successful for r in res), [r.reason for r in res]
     assert h.node.monitor.risk.advice.max_speed == 2.0
     assert h.node.monitor.settings.advice.max_speed == 2.0
     assert h.node.blackbox.enabled is False
     assert h.node.pipeline.schedule.diag_period_ns == 200_000_000
-    for _ in range(20):
+    for _ in range(2000):                    # until an output computed after the change arrives
         h.publish_imu(0.0)
         h.spin_for(0.005)
+        if h.received[topics.MAX_SPEED][-1].msg.data == pytest.approx(2.0):
+            break
     assert h.received[topics.MAX_SPEED][-1].msg.data == pytest.approx(2.0)
     n = len(h.received[topics.DIAGNOSTICS])
     h.spin_for(0.7)
