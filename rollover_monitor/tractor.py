@@ -162,20 +162,27 @@ def _in_range(path, name, value, key=None):
         _fail(path, name, f'{value:g} {unit} is outside the physical range [{lo:g}, {hi:g}]'.replace('  ', ' '))
 
 
-def _point(data, key, path):
-    name = 'planar.' + key
+def _coordinates(data, key, path, name, axes, range_key=None, optional=False):
+    """A list of len(axes) finite numbers (metres) at data[key]; None when optional and absent."""
     if key not in data or data[key] is None:
+        if optional:
+            return None
         _fail(path, name, 'missing')
     value = data[key]
-    if not isinstance(value, (list, tuple)) or len(value) != 2:
-        _fail(path, name, f'must be a list [x, y] in metres, got {value!r}')
+    if not isinstance(value, (list, tuple)) or len(value) != len(axes):
+        _fail(path, name, f'must be a list [{", ".join(axes)}] in metres, got {value!r}')
     out = []
     for i, v in enumerate(value):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(_as_float(v)):
             _fail(path, f'{name}[{i}]', f'must be a finite number, got {v!r}')
-        _in_range(path, f'{name}[{i}]', float(v), 'planar.*')
+        if range_key:
+            _in_range(path, f'{name}[{i}]', float(v), range_key)
         out.append(float(v))
     return np.array(out)
+
+
+def _point(data, key, path):
+    return _coordinates(data, key, path, 'planar.' + key, ('x', 'y'), range_key='planar.*')
 
 
 def _unknown(data, allowed, path, prefix=''):
@@ -240,20 +247,7 @@ class Axis3DData:
 
 
 def _vector3(data, key, path, prefix, optional=False):
-    name = prefix + key
-    if key not in data or data[key] is None:
-        if optional:
-            return None
-        _fail(path, name, 'missing')
-    value = data[key]
-    if not isinstance(value, (list, tuple)) or len(value) != 3:
-        _fail(path, name, f'must be a list [x, y, z] in metres, got {value!r}')
-    out = []
-    for i, v in enumerate(value):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(_as_float(v)):
-            _fail(path, f'{name}[{i}]', f'must be a finite number, got {v!r}')
-        out.append(float(v))
-    return np.array(out)
+    return _coordinates(data, key, path, prefix + key, ('x', 'y', 'z'), optional=optional)
 
 
 def _tensor(data, key, path, prefix):

@@ -326,24 +326,22 @@ def generate(tractor, config: DemoConfig | None = None) -> DemoRecording:
         roll_s = math.atan2(fy, fz) + rng.normal(0.0, math.radians(0.05))
         pitch_s = math.atan2(-fx, math.hypot(fy, fz)) + rng.normal(0.0, math.radians(0.05))
         frames.append((ts, *enc.encode_ssi2(roll_s, pitch_s)))
-    dist = 0.0
-    last = 0.0
-    for ts in schedule(c.wheel_speed_rate, 0.011):
-        i = min(int(ts / dt_imu), n - 1)
-        v = float(speed[i])
-        dist += v * (ts - last)
-        last = ts
-        vw = max(v * 1.04 + (rng.normal(0.0, 0.01) if v > 0.02 else 0.0), 0.0)
-        frames.append((ts, *enc.encode_wbsd(vw, dist)))
-    gdist = 0.0
-    last = 0.0
-    for ts in schedule(c.ground_speed_rate, 0.037):
-        i = min(int(ts / dt_imu), n - 1)
-        v = float(speed[i])
-        gdist += v * (ts - last)
-        last = ts
-        vg = max(v + rng.normal(0.0, 0.03), 0.0) if v > 0.1 else 0.0
-        frames.append((ts, *enc.encode_gbsd(vg, gdist)))
+
+    def speed_frames(rate, phase, measured, encode):
+        """Frames of one speed message: the measured speed and the distance travelled so far."""
+        dist = 0.0
+        last = 0.0
+        for ts in schedule(rate, phase):
+            v = float(speed[min(int(ts / dt_imu), n - 1)])
+            dist += v * (ts - last)
+            last = ts
+            frames.append((ts, *encode(measured(v), dist)))
+
+    # the wheel speed reads 4 % high (tyre rolling radius); the ground-speed radar is noisier and blind at a crawl
+    speed_frames(c.wheel_speed_rate, 0.011,
+                 lambda v: max(v * 1.04 + (rng.normal(0.0, 0.01) if v > 0.02 else 0.0), 0.0), enc.encode_wbsd)
+    speed_frames(c.ground_speed_rate, 0.037,
+                 lambda v: max(v + rng.normal(0.0, 0.03), 0.0) if v > 0.1 else 0.0, enc.encode_gbsd)
     frames.sort(key=lambda f: f[0])
     can_frames = []
     decoder = J1939Decoder()
