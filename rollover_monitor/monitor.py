@@ -111,7 +111,7 @@ class Monitor:
         self.tractor = tractor
         self.settings = settings
         self.filter = RollFilter(settings.filter)
-        self.risk = RiskAssessor(tractor, settings.thresholds, settings.advice, prediction=settings.prediction)
+        self.risk = RiskAssessor.from_settings(tractor, settings)
         self.inputs = {name: _InputState() for name in INPUTS}
         pol = settings.inputs
         self.timeouts = {'imu': pol.imu_timeout_s, 'speed': pol.speed_timeout_s, 'slope': pol.slope_timeout_s}
@@ -326,12 +326,7 @@ class Monitor:
         if fault:
             risk = self.risk.assess(now, 0.0, 0.0, 0.0, 0.0, fault=True, fault_reason=fault)
         else:
-            rate = est.roll_angle_rate if math.isfinite(est.roll_angle_rate) else est.roll_rate
-            pitch = est.pitch if math.isfinite(est.pitch) else 0.0
-            pitch_rate = est.pitch_rate if math.isfinite(est.pitch_rate) else 0.0
-            long_accel = est.long_accel if math.isfinite(est.long_accel) else 0.0
-            risk = self.risk.assess(now, est.roll, rate, est.speed, est.yaw_rate,
-                                    pitch=pitch, pitch_rate=pitch_rate, long_accel=long_accel)
+            risk = self.risk.assess(now, **risk_inputs(est))
         if old is not None and risk.level != old:
             self.level_changes.append((now, old, risk.level))
             events.append(f'level {old.name} -> {risk.level.name}')
@@ -476,6 +471,16 @@ class Monitor:
         if fault:
             values['fault'] = fault
         return Diagnostic(f'{node}: rollover risk', level, msg, hw, diagnostic_strings(values))
+
+
+def risk_inputs(est: Estimate) -> dict:
+    """The arguments of ``RiskAssessor.assess`` (after the stamp) from an initialised estimate."""
+    def finite(v):
+        return v if math.isfinite(v) else 0.0
+    return {'roll': est.roll, 'roll_rate': est.roll_angle_rate if math.isfinite(est.roll_angle_rate) else est.roll_rate,
+            'speed': est.speed, 'yaw_rate': est.yaw_rate, 'pitch': finite(est.pitch),
+            'pitch_rate': finite(est.pitch_rate), 'long_accel': finite(est.long_accel),
+            'roll_std': est.roll_std, 'speed_std': est.speed_std}
 
 
 def diagnostic_strings(values: dict) -> dict:

@@ -10,18 +10,23 @@ from pathlib import Path
 
 from rollover_monitor.commands.common import add_tractor_option, finite_float, out_dir, tractor_from
 
-CACHE_VERSION = '1'
+CACHE_VERSION = '2'
 BUDGETS = (0.5, 2.0, 5.0, 10.0)
 
 
-def _core_fingerprint() -> str:
-    """Hash of the monitor core's source: a trace cached by older code is not reused."""
+def _fingerprint(*patterns) -> str:
+    """Hash of the package sources matching ``patterns``: a trace cached by older code is not reused."""
     pkg = Path(__file__).resolve().parent.parent
     h = hashlib.sha1()
-    for p in sorted([pkg / 'monitor.py', *(pkg / 'risk').glob('*.py'), *(pkg / 'estimation').glob('*.py'),
-                     pkg / 'evaluation' / 'trace.py']):
+    for p in sorted({p for pat in patterns for p in pkg.glob(pat)}):
         h.update(p.read_bytes())
     return h.hexdigest()[:12]
+
+
+#: what the replayed estimates depend on, and what the risk figures computed from them add
+ESTIMATE_SOURCES = ('monitor.py', 'settings.py', 'estimation/*.py', 'evaluation/trace.py')
+RISK_SOURCES = ('risk/*.py', 'physics/*.py', 'standards/*.py', 'tractor.py', 'evaluation/trace.py')
+RISK_PARAMS = ('thresholds.', 'prediction.', 'advice.', 'warning.')
 
 
 def register(sub) -> None:
@@ -85,25 +90,41 @@ def _events(bag_dir: Path, can_log: Path | None):
 
 
 def _trace(label, directory: Path, cache: Path, tractor, tractor_text: str, values: dict):
-    from rollover_monitor.evaluation.trace import Trace, record_trace
+    """The label's trace: the replayed estimates (cached per estimator code and its parameters),
+    then the risk figures over them (cached per risk code, its parameters and the tractor)."""
+    from rollover_monitor.evaluation.trace import EstimateLog, Trace, assess_log, record_estimates
     from rollover_monitor.monitor import Monitor
     from rollover_monitor.recordings.schedule import tick_period_s
+    from rollover_monitor.risk.assess import RiskAssessor
     from rollover_monitor.settings import build_settings
     bag = directory / label.name
     can = directory / f'{label.name}_can.log'
     stat = [(p.name, p.stat().st_size, p.stat().st_mtime_ns) for p in sorted(bag.rglob('*')) if p.is_file()]
     if can.exists():
         stat.append((can.name, can.stat().st_size, can.stat().st_mtime_ns))
-    key = hashlib.sha1(repr((CACHE_VERSION, _core_fingerprint(), stat, sorted(values.items()), tractor_text)).encode()).hexdigest()[:16]
+    est_values = sorted((k, v) for k, v in values.items() if not k.startswith(RISK_PARAMS))
+    risk_values = sorted((k, v) for k, v in values.items() if k.startswith(RISK_PARAMS))
+    est_key = hashlib.sha1(repr((CACHE_VERSION, _fingerprint(*ESTIMATE_SOURCES), stat, est_values)).encode()).hexdigest()[:16]
+    key = hashlib.sha1(repr((est_key, _fingerprint(*RISK_SOURCES), risk_values, tractor_text)).encode()).hexdigest()[:16]
     path = cache / f'{label.name}.{key}.npz'
     if path.exists():
         return Trace.load(path)
     settings = build_settings(values)
-    tick_ns = int(round(tick_period_s(settings.inputs) * 1e9))
-    tr = record_trace(Monitor(tractor, settings), _events(bag, can if can.exists() else None), tick_ns, label.t0_ns)
-    cache.mkdir(parents=True, exist_ok=True)
+    log_path = cache / f'{label.name}.estimates.{est_key}.npz'
+    if log_path.exists():
+        log = EstimateLog.load(log_path)
+    else:
+        tick_ns = int(round(tick_period_s(settings.inputs) * 1e9))
+        log = record_estimates(Monitor(tractor, settings), _events(bag, can if can.exists() else None), tick_ns)
+        cache.mkdir(parents=True, exist_ok=True)
+        for old in cache.glob(f'{label.name}.estimates.*.npz'):
+            old.unlink()
+        log.save(log_path)
+    assessor = RiskAssessor.from_settings(tractor, settings)
+    tr = assess_log(log, assessor, label.t0_ns)
     for old in cache.glob(f'{label.name}.*.npz'):
-        old.unlink()
+        if '.estimates.' not in old.name:
+            old.unlink()
     tr.save(path)
     return tr
 

@@ -70,9 +70,14 @@ class RiskAssessor:
         self.advice = advice or SpeedAdvice()
         self.predictor = Predictor(TipAxis.from_tractor(tractor), prediction)
 
+    @classmethod
+    def from_settings(cls, tractor, settings) -> 'RiskAssessor':
+        """The assessor of a monitor with these settings (``MonitorSettings``)."""
+        return cls(tractor, settings.thresholds, settings.advice, prediction=settings.prediction)
+
     def assess(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
                fault: bool = False, fault_reason: str = '', pitch: float = 0.0, pitch_rate: float = 0.0,
-               long_accel: float = 0.0) -> RiskFigures:
+               long_accel: float = 0.0, roll_std: float = 0.0, speed_std: float = 0.0) -> RiskFigures:
         """Risk figures of one estimate. Pitch and pitch rate move the tilt about a 3D tipping axis;
         pitch, speed, yaw rate and longitudinal acceleration give the heading-driven tilt rate."""
         if fault:
