@@ -90,6 +90,15 @@ rollover_monitor:
       brake_decel: 2.4516625
       # tilt kept from the model tipping angle for model error (deg) [0 .. 30] [read-only]
       axis_margin_deg: 5.0
+    warning:
+      # roll and pitch rates of the energy, time-to-rollover and PNR rules: angle change over this window (s) [0 .. 2] [read-only]
+      trend_window_s: 0.2
+      # a predicted point of no return raises a level once predicted over this whole window (s) [0 .. 2] [read-only]
+      pnr_confirm_s: 0.3
+      # roll standard deviation above which the state is uncertain (deg) [0 .. 90] [read-only]
+      max_roll_std_deg: 3.0
+      # an uncertain roll is judged nearer upright by this times its std beyond the bound [0 .. 10] [read-only]
+      uncertain_shrink: 2.0
     filter:
       # IMU mount roll, pitch, yaw in the base frame (rad, URDF order) [read-only]
       mount_rpy: [0.0, 0.0, 0.0]

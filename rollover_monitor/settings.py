@@ -17,6 +17,7 @@ from rollover_monitor.estimation.config import FilterConfig
 from rollover_monitor.risk.assess import SpeedAdvice
 from rollover_monitor.risk.levels import Thresholds
 from rollover_monitor.yaml_file import YamlFileError, load_yaml_file
+from rollover_monitor.risk.confirm import WarningSettings
 from rollover_monitor.risk.predict import PredictionSettings
 
 NODE_NAME = 'rollover_monitor'
@@ -59,6 +60,7 @@ class InputPolicy:
 _T, _A, _I = Thresholds(), SpeedAdvice(), InputPolicy()
 _F = FilterConfig()
 _P = PredictionSettings()
+_W = WarningSettings()
 
 PARAMS: list[Param] = [
     Param('tractor_file', '', 'tractor description YAML (empty: the bundled thesis tractor)'),
@@ -112,6 +114,15 @@ PARAMS: list[Param] = [
     Param('prediction.brake_decel', _P.brake_decel, 'braking the point of no return assumes (m/s^2)', 0.1, 10.0),
     Param('prediction.axis_margin_deg', _P.axis_margin_deg,
           'tilt kept from the model tipping angle for model error (deg)', 0.0, 30.0),
+    Param('warning.trend_window_s', _W.trend_window_s,
+          'roll and pitch rates of the energy, time-to-rollover and PNR rules: angle change over this window (s)',
+          0.0, 2.0),
+    Param('warning.pnr_confirm_s', _W.pnr_confirm_s,
+          'a predicted point of no return raises a level once predicted over this whole window (s)', 0.0, 2.0),
+    Param('warning.max_roll_std_deg', _W.max_roll_std_deg,
+          'roll standard deviation above which the state is uncertain (deg)', 0.0, 90.0),
+    Param('warning.uncertain_shrink', _W.uncertain_shrink,
+          'an uncertain roll is judged nearer upright by this times its std beyond the bound', 0.0, 10.0),
     Param('filter.mount_rpy', list(_F.mount_rpy), 'IMU mount roll, pitch, yaw in the base frame (rad, URDF order)'),
     Param('filter.gate_probability', _F.gate_probability, 'chi-square quantile of the innovation gate (1 disables)',
           0.5, 1.0),
@@ -281,6 +292,7 @@ class MonitorSettings:
     base_frame: str = 'base_link'
     imu_frame: str = ''
     prediction: PredictionSettings = PredictionSettings()
+    warning: WarningSettings = WarningSettings()
     output_rate_hz: float = 50.0
     output_deadline_s: float = 0.1
 
@@ -315,4 +327,5 @@ def build_settings(values: dict) -> MonitorSettings:
                            base_frame=str(values.get('base_frame', 'base_link')),
                            imu_frame=str(values.get('imu_frame', '')),
                            prediction=_pick(PredictionSettings, values, 'prediction.'),
+                           warning=_pick(WarningSettings, values, 'warning.'),
                            output_rate_hz=rate, output_deadline_s=deadline)

@@ -88,8 +88,9 @@ def test_tightening_turn_is_seen_ahead(predictor):
 
 
 def test_levels_and_speed_advice_use_the_predicted_pnr():
-    # The steepening slope of the hand case through the risk assessment, driven to 41.6 deg of roll:
-    # static margin 48.9 - 41.6 = 7.3 deg, PNR in (43.9 - 41.6 - 0.41) / 1 = 1.89 s. With the
+    # The steepening slope of the hand case through the risk assessment, driven to 42.0 deg of roll:
+    # static margin 48.9 - 42.0 = 6.9 deg, PNR in (43.9 - 42.0 - 0.41) / 1 = 1.49 s (1.79 s confirmed,
+    # below). With the
     # WARNING margin set to 2 deg, the margin alone says CAUTION; the PNR (<= 2 s) says WARNING.
     # The speed advice is capped at the safe share of the present 2 m/s.
     from rollover_monitor.risk.assess import RiskAssessor
@@ -101,14 +102,16 @@ def test_levels_and_speed_advice_use_the_predicted_pnr():
     def run(enabled):
         ra = RiskAssessor(tractor, th, prediction=PredictionSettings(enabled=enabled, axis_margin_deg=MARGIN_DEG))
         fig = None
-        for k in range(int(20.6 * 200) + 1):
+        for k in range(int(21.0 * 200) + 1):
             t = k / 200.0
             fig = ra.assess(10**18 + int(t * 1e9), math.radians(21.0 + c * t), math.radians(c), v, 0.0)
         return fig
 
     without, fig = run(False), run(True)
     assert without.level == Level.CAUTION
-    expected = (LIMIT_DEG - 41.6 - c * v / (2 * 0.25 * G)) / c
+    # the levels see the PNR confirmed over the last 0.3 s: the longest predicted in that window,
+    # on this ramp the one predicted 0.3 s ago, 0.3 s longer
+    expected = (LIMIT_DEG - 42.0 - c * v / (2 * 0.25 * G)) / c + 0.3
     assert fig.time_to_pnr_s == pytest.approx(expected, abs=0.05)
     assert fig.level == Level.WARNING
     assert any('point of no return' in r for r in fig.reasons)

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 from rollover_monitor.physics.model import RolloverModel
 from rollover_monitor.risk import heading_tilt
+from rollover_monitor.risk.confirm import Confirm, WarningSettings
 from rollover_monitor.risk.levels import Level, LevelMachine, Thresholds
 from rollover_monitor.risk.predict import PredictionSettings, Predictor, TipAxis
 from rollover_monitor.risk.rops_table import RopsEnergyTable
@@ -42,7 +43,7 @@ class RiskFigures:
     stop_request: bool
     reasons: list = field(default_factory=list)
     tilt_rate_deg_s: float = math.nan    # heading- and turn-driven rate of the effective tilt, towards `side`
-    time_to_pnr_s: float = math.inf     # predicted time to the point of no return (risk/predict.py)
+    time_to_pnr_s: float = math.inf     # predicted time to the point of no return, confirmed (risk/confirm.py)
     safe_speed_factor: float = 1.0      # share of the present speed that avoids it
     ltr: float = math.nan               # quasi-static lateral load transfer ratio
 
@@ -51,7 +52,8 @@ class RiskAssessor:
     """Turns an estimate (roll, roll rate, speed, yaw rate) into risk figures and a level."""
 
     def __init__(self, tractor, thresholds: Thresholds | None = None, advice: SpeedAdvice | None = None,
-                 model: RolloverModel | None = None, prediction: PredictionSettings | None = None):
+                 model: RolloverModel | None = None, prediction: PredictionSettings | None = None,
+                 warning: WarningSettings | None = None):
         self.tractor = tractor
         self.geo = TipGeometry(tractor)
         self.model = model or RolloverModel.preset(tractor, 'mixed')
@@ -69,22 +71,29 @@ class RiskAssessor:
         self.levels = LevelMachine(thresholds or Thresholds())
         self.advice = advice or SpeedAdvice()
         self.predictor = Predictor(TipAxis.from_tractor(tractor), prediction)
+        self.confirm = Confirm(warning)
 
     @classmethod
     def from_settings(cls, tractor, settings) -> 'RiskAssessor':
         """The assessor of a monitor with these settings (``MonitorSettings``)."""
-        return cls(tractor, settings.thresholds, settings.advice, prediction=settings.prediction)
+        return cls(tractor, settings.thresholds, settings.advice, prediction=settings.prediction,
+                   warning=settings.warning)
 
     def assess(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
                fault: bool = False, fault_reason: str = '', pitch: float = 0.0, pitch_rate: float = 0.0,
                long_accel: float = 0.0, roll_std: float = 0.0, speed_std: float = 0.0) -> RiskFigures:
         """Risk figures of one estimate. Pitch and pitch rate move the tilt about a 3D tipping axis;
-        pitch, speed, yaw rate and longitudinal acceleration give the heading-driven tilt rate."""
+        pitch, speed, yaw rate and longitudinal acceleration give the heading-driven tilt rate.
+        The rates that feed the energy, time-to-rollover and prediction rules are the tilt trend
+        over a window, an uncertain roll (``roll_std``) is judged nearer upright, and a predicted
+        PNR counts once it persists (``risk/confirm.py``)."""
         if fault:
             level = self.levels.update(stamp_ns, math.nan, math.nan, math.nan, math.nan, True)
             stop = self.advice.stop_on_fault
             return RiskFigures(stamp_ns, '', math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, False,
                                level, 0.0 if stop else self.advice.warning_speed, stop, [fault_reason or 'sensor fault'])
+        roll_rate, pitch_rate = self.confirm.rates(stamp_ns, roll, roll_rate, pitch, pitch_rate)
+        roll = self.confirm.judged_roll(roll, roll_std)
         if self.geo3d is not None:
             st = self.geo3d.state(roll, pitch, speed, yaw_rate, roll_rate, pitch_rate)
             geo, tilt, g_eff, rate = st.geo, st.tilt, st.g, st.rate
@@ -110,19 +119,20 @@ class RiskAssessor:
         e_rops, continuous = table.lookup(slope, max(kinetic - barrier, 0.0))
         ratio = e_rops / self.rating
         pred = self.predictor.update(stamp_ns, roll, roll_rate, speed, yaw_rate)
+        ttp = self.confirm.time_to_pnr(stamp_ns, pred.time_to_pnr_s)
         # The predicted time to the point of no return meets the time-to-rollover thresholds.
-        level = self.levels.update(stamp_ns, math.degrees(margin), min(ttr, pred.time_to_pnr_s), energy_margin,
+        level = self.levels.update(stamp_ns, math.degrees(margin), min(ttr, ttp), energy_margin,
                                    ratio, False)
         reasons = self._reasons(math.degrees(margin), ttr, energy_margin, ratio)
-        if pred.time_to_pnr_s <= self.levels.th.caution_ttr_s:
-            reasons.append(f'point of no return in {pred.time_to_pnr_s:.2f} s '
+        if ttp <= self.levels.th.caution_ttr_s:
+            reasons.append(f'point of no return in {ttp:.2f} s '
                            f'(slow to {pred.safe_speed_factor:.0%} of the speed to avoid it)')
         vmax, stop = self._speed(level, roll, sign, yaw_rate)
-        if pred.time_to_pnr_s <= self.levels.th.caution_ttr_s and not stop:
+        if ttp <= self.levels.th.caution_ttr_s and not stop:
             vmax = min(vmax, pred.safe_speed_factor * max(speed, 0.0))
         return RiskFigures(stamp_ns, 'right' if sign > 0 else 'left', math.degrees(tilt), math.degrees(margin),
                            energy_margin, ttr, e_rops, ratio, continuous, level, vmax, stop, reasons,
-                           math.degrees(tilt_rate), pred.time_to_pnr_s, pred.safe_speed_factor, pred.ltr)
+                           math.degrees(tilt_rate), ttp, pred.safe_speed_factor, pred.ltr)
 
     def _reasons(self, margin_deg, ttr, energy_margin, ratio):
         th = self.levels.th
