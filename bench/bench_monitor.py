@@ -30,6 +30,7 @@ from rollover_monitor.estimation.samples import ImuSample, ScalarMeasurement  # 
 from rollover_monitor.monitor import Monitor  # noqa: E402
 from rollover_monitor.paths import default_tractor_file  # noqa: E402
 from rollover_monitor.risk.assess import RiskAssessor  # noqa: E402
+from rollover_monitor.risk.confirm import Confirm  # noqa: E402
 from rollover_monitor.risk.predict import Predictor, TipAxis  # noqa: E402
 from rollover_monitor.settings import build_settings, defaults  # noqa: E402
 from rollover_monitor.tractor import load_tractor  # noqa: E402
@@ -126,6 +127,22 @@ def bench_predict(tractor, settings, ests):
     return t, t_pnr
 
 
+def bench_confirm(settings, ests):
+    """The warning's confidence rules alone (tilt trend, persistent PNR, uncertain roll)."""
+    cf = Confirm(settings.warning)
+    t = []
+    pc = time.perf_counter_ns
+    for e in ests:
+        if not e.initialised:
+            continue
+        a = pc()
+        cf.rates(e.stamp_ns, e.roll, e.roll_rate, e.pitch, e.pitch_rate)
+        cf.judged_roll(e.roll, e.roll_std)
+        cf.time_to_pnr(e.stamp_ns, math.inf)
+        t.append(pc() - a)
+    return t
+
+
 def bench_shell(mon, outs):
     """What the node adds per published state without DDS: plain state -> rclpy message, + serialise
     (the node publishes it at output_rate_hz, not after every sample)."""
@@ -165,6 +182,7 @@ def main(argv=None) -> int:
     t_filt, ests = bench_filter(settings, imu, speed)
     t_risk = bench_risk(tractor, settings, ests)
     t_pred, t_pred_pnr = bench_predict(tractor, settings, ests)
+    t_conf = bench_confirm(settings, ests)
     t_build, t_ser = bench_shell(mon, outs)
 
     levels = {}
@@ -181,6 +199,7 @@ def main(argv=None) -> int:
             ('  RiskAssessor.assess (margins, TTR, ROPS energy, prediction, level)', t_risk),
             ('    Predictor.update (point-of-no-return look-ahead, 3 s)', t_pred),
             ('    Predictor.update with a PNR in the horizon (+ safe-speed bisection)', t_pred_pnr or [0]),
+            ('    Confirm (tilt trend, persistent PNR, uncertain roll)', t_conf),
             ('Monitor.update_measurement (CAN speed)', t_speed)]
     if t_build is not None:
         rows += [('node shell: state -> RolloverState (rclpy), per published state', t_build),

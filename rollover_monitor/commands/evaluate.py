@@ -24,7 +24,7 @@ def _fingerprint(*patterns) -> str:
 
 
 #: what the replayed estimates depend on, and what the risk figures computed from them add
-ESTIMATE_SOURCES = ('monitor.py', 'settings.py', 'estimation/*.py', 'evaluation/trace.py')
+ESTIMATE_SOURCES = ('monitor.py', 'estimation/*.py', 'evaluation/trace.py')
 RISK_SOURCES = ('risk/*.py', 'physics/*.py', 'standards/*.py', 'tractor.py', 'evaluation/trace.py')
 RISK_PARAMS = ('thresholds.', 'prediction.', 'advice.', 'warning.')
 
