@@ -89,6 +89,18 @@ def _events(bag_dir: Path, can_log: Path | None):
         reader.close()
 
 
+def cache_keys(bag: Path, can: Path, values: dict, tractor_text: str) -> tuple:
+    """(estimates key, trace key) of a recording: its files, the code and the parameters each stage reads."""
+    stat = [(p.name, p.stat().st_size, p.stat().st_mtime_ns) for p in sorted(bag.rglob('*')) if p.is_file()]
+    if can.exists():
+        stat.append((can.name, can.stat().st_size, can.stat().st_mtime_ns))
+    est_values = sorted((k, v) for k, v in values.items() if not k.startswith(RISK_PARAMS))
+    risk_values = sorted((k, v) for k, v in values.items() if k.startswith(RISK_PARAMS))
+    est_key = hashlib.sha1(repr((CACHE_VERSION, _fingerprint(*ESTIMATE_SOURCES), stat, est_values)).encode()).hexdigest()[:16]
+    key = hashlib.sha1(repr((est_key, _fingerprint(*RISK_SOURCES), risk_values, tractor_text)).encode()).hexdigest()[:16]
+    return est_key, key
+
+
 def _trace(label, directory: Path, cache: Path, tractor, tractor_text: str, values: dict):
     """The label's trace: the replayed estimates (cached per estimator code and its parameters),
     then the risk figures over them (cached per risk code, its parameters and the tractor)."""
@@ -99,13 +111,7 @@ def _trace(label, directory: Path, cache: Path, tractor, tractor_text: str, valu
     from rollover_monitor.settings import build_settings
     bag = directory / label.name
     can = directory / f'{label.name}_can.log'
-    stat = [(p.name, p.stat().st_size, p.stat().st_mtime_ns) for p in sorted(bag.rglob('*')) if p.is_file()]
-    if can.exists():
-        stat.append((can.name, can.stat().st_size, can.stat().st_mtime_ns))
-    est_values = sorted((k, v) for k, v in values.items() if not k.startswith(RISK_PARAMS))
-    risk_values = sorted((k, v) for k, v in values.items() if k.startswith(RISK_PARAMS))
-    est_key = hashlib.sha1(repr((CACHE_VERSION, _fingerprint(*ESTIMATE_SOURCES), stat, est_values)).encode()).hexdigest()[:16]
-    key = hashlib.sha1(repr((est_key, _fingerprint(*RISK_SOURCES), risk_values, tractor_text)).encode()).hexdigest()[:16]
+    est_key, key = cache_keys(bag, can, values, tractor_text)
     path = cache / f'{label.name}.{key}.npz'
     if path.exists():
         return Trace.load(path)
