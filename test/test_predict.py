@@ -117,3 +117,19 @@ def test_levels_and_speed_advice_use_the_predicted_pnr():
     assert any('point of no return' in r for r in fig.reasons)
     assert fig.recommended_max_speed <= fig.safe_speed_factor * v < v
     assert without.recommended_max_speed > fig.recommended_max_speed
+
+
+def test_a_repeated_stamp_keeps_the_trends(predictor):
+    # The monitor assesses at every input and clock tick: a CAN value or a tick often carries the
+    # stamp of the IMU sample before it. Fed every stamp twice, the steepening slope of the hand
+    # case above gives the same time to the PNR as fed once.
+    c, v = 1.0, 2.0
+    once = feed(predictor, 20.0, lambda t: math.radians(21.0 + c * t), v, rate_of_t=lambda t: math.radians(c))
+    predictor.reset()
+    twice = None
+    for k in range(20 * 200 + 1):
+        t = k / 200.0
+        for _ in range(2):
+            twice = predictor.update(int(round(t * 1e9)) + 10**18, math.radians(21.0 + c * t), math.radians(c), v, 0.0)
+    assert math.isfinite(once.time_to_pnr_s)
+    assert twice.time_to_pnr_s == pytest.approx(once.time_to_pnr_s, abs=1e-9)

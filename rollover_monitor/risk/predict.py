@@ -107,6 +107,8 @@ class Predictor:
     # ---------------------------------------------------------------- trends
     def _track(self, stamp_ns: int, roll: float, yaw_rate: float, speed: float) -> None:
         t = stamp_ns * 1e-9
+        if self._t is not None and t == self._t:
+            return              # the same stamp again (a tick, a CAN value): nothing new to trend
         if self._t is None or not 0.0 < t - self._t < 1.0:
             self._t, self._slope, self._slope_rate = t, roll, 0.0
             self._r, self._r_dot, self._v, self._v_dot = yaw_rate, 0.0, speed, 0.0
