@@ -118,7 +118,7 @@ class RiskAssessor:
         tilt_rate = sign * heading_tilt.tilt_rate(roll, pitch, speed, yaw_rate, long_accel)
         e_rops, continuous = table.lookup(slope, max(kinetic - barrier, 0.0))
         ratio = e_rops / self.rating
-        pred = self.predictor.update(stamp_ns, roll, roll_rate, speed, yaw_rate)
+        pred = self.predictor.update(stamp_ns, roll, roll_rate, speed, yaw_rate, pitch)
         ttp = self.confirm.time_to_pnr(stamp_ns, pred.time_to_pnr_s)
         # The predicted time to the point of no return meets the time-to-rollover thresholds.
         level = self.levels.update(stamp_ns, math.degrees(margin), min(ttr, ttp), energy_margin,

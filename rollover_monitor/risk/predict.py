@@ -33,6 +33,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from rollover_monitor.risk.heading_tilt import tilt_rate
+
 G = 9.80665
 
 
@@ -105,7 +107,7 @@ class Predictor:
         self._v = self._v_dot = 0.0
 
     # ---------------------------------------------------------------- trends
-    def _track(self, stamp_ns: int, roll: float, yaw_rate: float, speed: float) -> None:
+    def _track(self, stamp_ns: int, roll: float, yaw_rate: float, speed: float, ground_rate: float) -> None:
         t = stamp_ns * 1e-9
         if self._t is not None and t == self._t:
             return              # the same stamp again (a tick, a CAN value): nothing new to trend
@@ -116,9 +118,9 @@ class Predictor:
         dt = t - self._t
         self._t = t
         a = dt / (self.s.slope_tau_s + dt)
-        slope = self._slope + a * (roll - self._slope)
-        self._slope_rate += a * ((slope - self._slope) / dt - self._slope_rate)
-        self._slope = slope
+        self._slope += a * (roll - self._slope)
+        # the ground's change under the path: the roll rate the heading does not explain
+        self._slope_rate += a * (ground_rate - self._slope_rate)
         b = dt / (self.s.trend_tau_s + dt)
         r = self._r + b * (yaw_rate - self._r)
         self._r_dot += b * ((r - self._r) / dt - self._r_dot)
@@ -157,7 +159,7 @@ class Predictor:
                     worst = min(worst, -1e-3)
         return worst
 
-    def _scan(self, roll, roll_rate, speed, yaw_rate, factor=1.0):
+    def _scan(self, roll, roll_rate, speed, yaw_rate, factor=1.0, pitch=0.0, heading_rate=0.0):
         """(time to PNR, peak LTR) along the horizon with the speed scaled by ``factor``."""
         s = self.s
         lim = self._limit()
@@ -167,7 +169,13 @@ class Predictor:
         r_dot = self._r_dot * factor
         slope_rate = self._slope_rate
         slope_per_m = slope_rate / self._v if self._v > 0.3 else 0.0
-        dyn = roll_rate - slope_rate
+        dyn = roll_rate - heading_rate - slope_rate
+        # the heading sweeping the present slope's gradient into roll (heading_tilt.py): gravity's
+        # horizontal part in the body turns by -psi while the machine yaws psi on the slope
+        gx, gy, gz = -G * math.sin(pitch), G * math.sin(roll) * math.cos(pitch), G * math.cos(roll) * math.cos(pitch)
+        h, a0 = math.hypot(gx, gy), math.atan2(gy, gx)
+        roll_h0 = math.atan2(gy, gz)
+        psi = 0.0
         kmax = s.max_curvature
         lim_tan = math.tan(self.axis.tip_angle)
         step, hold, roll_hold = s.step_s, s.trend_hold_s, s.roll_hold_s
@@ -187,6 +195,12 @@ class Predictor:
             if v > 0.3:
                 r = max(-kmax * v, min(kmax * v, r))
             phi = slope0 + slope_per_m * dist + body + dyn * (tau if tau < roll_hold else roll_hold)
+            if psi != 0.0:
+                # counted where it tilts the machine further (on a plane; a hill's contour circle
+                # keeps its roll while the heading turns, so a fall is not taken for granted)
+                d = math.atan2(h * math.sin(a0 - psi), gz) - roll_h0
+                if abs(phi + d) > abs(phi):
+                    phi += d
             ltr = abs(G * math.sin(phi) + v * r) / (G * math.cos(phi) * lim_tan)
             if ltr > peak:
                 peak = ltr
@@ -197,20 +211,24 @@ class Predictor:
                 return prev_t + step * prev_margin / (prev_margin - margin), peak
             prev_margin, prev_t = margin, tau
             dist += v * step
+            psi += r * step
         return math.inf, peak
 
-    def update(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float) -> Prediction:
+    def update(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
+               pitch: float = 0.0) -> Prediction:
+        """One fused state: roll, its Euler rate, speed, yaw rate and pitch (rad, rad/s, m/s) at a stamp."""
         if not self.s.enabled:
             return _NO_PREDICTION
-        self._track(stamp_ns, roll, yaw_rate, speed)
-        ttp, peak = self._scan(roll, roll_rate, speed, yaw_rate)
+        heading_rate = tilt_rate(roll, pitch, 0.0, yaw_rate)
+        self._track(stamp_ns, roll, yaw_rate, speed, roll_rate - heading_rate)
+        ttp, peak = self._scan(roll, roll_rate, speed, yaw_rate, 1.0, pitch, heading_rate)
         ltr = abs(G * math.sin(roll) + speed * yaw_rate) / (G * math.cos(roll) * math.tan(self.axis.tip_angle))
         factor = 1.0
         if math.isfinite(ttp):
             lo, hi = 0.0, 1.0
             for _ in range(_SPEED_BISECTIONS):
                 mid = 0.5 * (lo + hi)
-                if math.isinf(self._scan(roll, roll_rate, speed, yaw_rate, mid)[0]):
+                if math.isinf(self._scan(roll, roll_rate, speed, yaw_rate, mid, pitch, heading_rate)[0]):
                     lo = mid
                 else:
                     hi = mid
