@@ -90,6 +90,8 @@ rollover_monitor:
       brake_decel: 2.4516625
       # tilt kept from the model tipping angle for model error (deg) [0 .. 30] [read-only]
       axis_margin_deg: 5.0
+      # largest change of the side slope per metre along the path the prediction extrapolates (deg/m) [0 .. 90] [read-only]
+      max_slope_change_deg_m: 1.5
     warning:
       # roll and pitch rates of the energy, time-to-rollover and PNR rules: angle change over this window (s) [0 .. 2] [read-only]
       trend_window_s: 0.2

@@ -133,3 +133,34 @@ def test_a_repeated_stamp_keeps_the_trends(predictor):
             twice = predictor.update(int(round(t * 1e9)) + 10**18, math.radians(21.0 + c * t), math.radians(c), v, 0.0)
     assert math.isfinite(once.time_to_pnr_s)
     assert twice.time_to_pnr_s == pytest.approx(once.time_to_pnr_s, abs=1e-9)
+
+
+def _plane_turn(gradient_deg, a_start, r, seconds):
+    """Roll, pitch and their Euler rates of a machine yawing at r on a plane of the given gradient:
+    gravity's horizontal part in the body, of size g sin(gradient), turns by -r t (heading_tilt.py):
+    -sin(pitch) = sin(gradient) cos(a), sin(roll) cos(pitch) = sin(gradient) sin(a), a = a_start - r t."""
+    sg = math.sin(math.radians(gradient_deg))
+
+    def angles(t):
+        a = a_start - r * t
+        pitch = -math.asin(sg * math.cos(a))
+        roll = math.asin(sg * math.sin(a) / math.cos(pitch))
+        return roll, pitch
+    out = []
+    for k in range(int(round(seconds * 200)) + 1):
+        t = k / 200.0
+        (r0, p0), (r1, _) = angles(t), angles(t + 1e-4)
+        out.append((t, r0, (r1 - r0) / 1e-4, p0))
+    return out
+
+
+def test_a_u_turn_on_a_slope_brings_at_most_its_gradient_into_roll(predictor):
+    # Down the fall line of a 25 deg plane (pitch 25 deg nose down), a U-turn at 0.5 rad/s, 2 m/s:
+    # the heading sweeps the gradient into roll, which rises ~10 deg/s at first. Extrapolated
+    # along the path, that rate would cross the 43.9 deg limit within the 3 s horizon; on the
+    # plane the roll can reach 25 deg at most (with the turn's push 2 x 0.5 = 1 m/s^2,
+    # atan2(g sin 25 + 1, g cos 25) = 29.6 deg): no PNR at any moment of the turn.
+    ttp = []
+    for t, roll, rate, pitch in _plane_turn(25.0, math.pi, 0.5, 2.5):
+        ttp.append(predictor.update(10**18 + int(round(t * 1e9)), roll, rate, 2.0, 0.5, pitch).time_to_pnr_s)
+    assert all(math.isinf(v) for v in ttp)

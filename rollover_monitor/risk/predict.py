@@ -51,6 +51,7 @@ class PredictionSettings:
     trend_hold_s: float = 1.5            # trends are extrapolated at most this long
     max_curvature: float = 0.45          # 1/m, tightest turn the machine steers
     roll_hold_s: float = 0.0             # the roll rate beyond the slope trend goes on this long
+    max_slope_change_deg_m: float = 1.5  # deg per metre: the ground's change along the path is taken at most this
 
 
 @dataclass(frozen=True)
@@ -169,6 +170,9 @@ class Predictor:
         r_dot = self._r_dot * factor
         slope_rate = self._slope_rate
         slope_per_m = slope_rate / self._v if self._v > 0.3 else 0.0
+        # a wheel over a stone or into a rut is not a hillside steepening: bound the gradient change
+        cap = math.radians(s.max_slope_change_deg_m)
+        slope_per_m = max(-cap, min(cap, slope_per_m))
         dyn = roll_rate - heading_rate - slope_rate
         # the heading sweeping the present slope's gradient into roll (heading_tilt.py): gravity's
         # horizontal part in the body turns by -psi while the machine yaws psi on the slope
