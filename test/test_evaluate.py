@@ -128,3 +128,38 @@ def test_bad_label_is_a_one_line_error(tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 2
     assert '"kind"' in err and len(err.strip().splitlines()) == 1
+
+
+def test_risk_over_recorded_estimates_is_what_the_monitor_published():
+    # The harness replays the filter once and computes the risk over the recorded estimates; the
+    # levels must be those the monitor itself publishes when it runs the recording end to end.
+    from rollover_monitor.commands.evaluate import _events
+    from rollover_monitor.evaluation.trace import assess_log, record_estimates
+    from rollover_monitor.monitor import Monitor
+    from rollover_monitor.paths import default_tractor_file
+    from rollover_monitor.recordings.schedule import tick_period_s
+    from rollover_monitor.risk.assess import RiskAssessor
+    from rollover_monitor.settings import build_settings, defaults
+    from rollover_monitor.tractor import load_tractor
+    tractor = load_tractor(default_tractor_file())
+    settings = build_settings(defaults())
+    tick = int(round(tick_period_s(settings.inputs) * 1e9))
+    name = DANGEROUS_REC
+    events = list(_events(SCENARIOS / name, SCENARIOS / f'{name}_can.log'))
+    published = []
+    mon = Monitor(tractor, settings)
+    next_tick = None
+    for stamp, kind, item in events:
+        if next_tick is None:
+            next_tick = -(-stamp // tick) * tick
+        while next_tick <= stamp:
+            mon.tick(next_tick)
+            next_tick += tick
+        if kind == 'imu':
+            published.append(int(mon.update_imu(item).level))
+        else:
+            mon.update_measurement(item)
+    log = record_estimates(Monitor(tractor, settings), events, tick)
+    tr = assess_log(log, RiskAssessor.from_settings(tractor, settings), 0)
+    assert max(published) >= 2                          # the run reaches WARNING: a real comparison
+    assert tr.level.tolist() == published
