@@ -88,7 +88,10 @@ def test_make_demo_replay_tells_the_story(tmp_path, capsys):
     def levels_between(a, b):
         return {to for t, _f, to in ch if a <= t < b}
 
-    assert levels_between(22, 30) == {'CAUTION', 'OK'}          # the turn at speed: CAUTION, then back
+    # the turn at speed on the slope: CAUTION at 18 deg of margin; with 13 deg left and the yaw rate
+    # still rising, the predicted point of no return raises WARNING and DANGER (held 1 s); then back
+    assert levels_between(22, 30) == {'CAUTION', 'WARNING', 'DANGER', 'OK'}
+    assert [c for c in ch if c[0] < 30][-1][2] == 'OK'
     assert levels_between(30, 40) == set()                       # the bump: no warning
     assert 'WARNING' in levels_between(40, 47)                   # the near tip warns ...
     assert [c for c in ch if c[0] < 50][-1][2] == 'OK'           # ... and recovers
