@@ -88,8 +88,9 @@ def test_tightening_turn_is_seen_ahead(predictor):
 
 
 def test_levels_and_speed_advice_use_the_predicted_pnr():
-    # The steepening slope of the hand case through the risk assessment, driven to 41.6 deg of roll:
-    # static margin 48.9 - 41.6 = 7.3 deg, PNR in (43.9 - 41.6 - 0.41) / 1 = 1.89 s. With the
+    # The steepening slope of the hand case through the risk assessment, driven to 42.0 deg of roll:
+    # static margin 48.9 - 42.0 = 6.9 deg, PNR in (43.9 - 42.0 - 0.41) / 1 = 1.49 s (1.79 s confirmed,
+    # below). With the
     # WARNING margin set to 2 deg, the margin alone says CAUTION; the PNR (<= 2 s) says WARNING.
     # The speed advice is capped at the safe share of the present 2 m/s.
     from rollover_monitor.risk.assess import RiskAssessor
@@ -101,16 +102,65 @@ def test_levels_and_speed_advice_use_the_predicted_pnr():
     def run(enabled):
         ra = RiskAssessor(tractor, th, prediction=PredictionSettings(enabled=enabled, axis_margin_deg=MARGIN_DEG))
         fig = None
-        for k in range(int(20.6 * 200) + 1):
+        for k in range(int(21.0 * 200) + 1):
             t = k / 200.0
             fig = ra.assess(10**18 + int(t * 1e9), math.radians(21.0 + c * t), math.radians(c), v, 0.0)
         return fig
 
     without, fig = run(False), run(True)
     assert without.level == Level.CAUTION
-    expected = (LIMIT_DEG - 41.6 - c * v / (2 * 0.25 * G)) / c
+    # the levels see the PNR confirmed over the last 0.3 s: the longest predicted in that window,
+    # on this ramp the one predicted 0.3 s ago, 0.3 s longer
+    expected = (LIMIT_DEG - 42.0 - c * v / (2 * 0.25 * G)) / c + 0.3
     assert fig.time_to_pnr_s == pytest.approx(expected, abs=0.05)
     assert fig.level == Level.WARNING
     assert any('point of no return' in r for r in fig.reasons)
     assert fig.recommended_max_speed <= fig.safe_speed_factor * v < v
     assert without.recommended_max_speed > fig.recommended_max_speed
+
+
+def test_a_repeated_stamp_keeps_the_trends(predictor):
+    # The monitor assesses at every input and clock tick: a CAN value or a tick often carries the
+    # stamp of the IMU sample before it. Fed every stamp twice, the steepening slope of the hand
+    # case above gives the same time to the PNR as fed once.
+    c, v = 1.0, 2.0
+    once = feed(predictor, 20.0, lambda t: math.radians(21.0 + c * t), v, rate_of_t=lambda t: math.radians(c))
+    predictor.reset()
+    twice = None
+    for k in range(20 * 200 + 1):
+        t = k / 200.0
+        for _ in range(2):
+            twice = predictor.update(int(round(t * 1e9)) + 10**18, math.radians(21.0 + c * t), math.radians(c), v, 0.0)
+    assert math.isfinite(once.time_to_pnr_s)
+    assert twice.time_to_pnr_s == pytest.approx(once.time_to_pnr_s, abs=1e-9)
+
+
+def _plane_turn(gradient_deg, a_start, r, seconds):
+    """Roll, pitch and their Euler rates of a machine yawing at r on a plane of the given gradient:
+    gravity's horizontal part in the body, of size g sin(gradient), turns by -r t (heading_tilt.py):
+    -sin(pitch) = sin(gradient) cos(a), sin(roll) cos(pitch) = sin(gradient) sin(a), a = a_start - r t."""
+    sg = math.sin(math.radians(gradient_deg))
+
+    def angles(t):
+        a = a_start - r * t
+        pitch = -math.asin(sg * math.cos(a))
+        roll = math.asin(sg * math.sin(a) / math.cos(pitch))
+        return roll, pitch
+    out = []
+    for k in range(int(round(seconds * 200)) + 1):
+        t = k / 200.0
+        (r0, p0), (r1, _) = angles(t), angles(t + 1e-4)
+        out.append((t, r0, (r1 - r0) / 1e-4, p0))
+    return out
+
+
+def test_a_u_turn_on_a_slope_brings_at_most_its_gradient_into_roll(predictor):
+    # Down the fall line of a 25 deg plane (pitch 25 deg nose down), a U-turn at 0.5 rad/s, 2 m/s:
+    # the heading sweeps the gradient into roll, which rises ~10 deg/s at first. Extrapolated
+    # along the path, that rate would cross the 43.9 deg limit within the 3 s horizon; on the
+    # plane the roll can reach 25 deg at most (with the turn's push 2 x 0.5 = 1 m/s^2,
+    # atan2(g sin 25 + 1, g cos 25) = 29.6 deg): no PNR at any moment of the turn.
+    ttp = []
+    for t, roll, rate, pitch in _plane_turn(25.0, math.pi, 0.5, 2.5):
+        ttp.append(predictor.update(10**18 + int(round(t * 1e9)), roll, rate, 2.0, 0.5, pitch).time_to_pnr_s)
+    assert all(math.isinf(v) for v in ttp)
