@@ -24,6 +24,7 @@
   <exec_depend>python3-filterpy-pip</exec_depend>
   <exec_depend>python3-cantools-pip</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
 
   <exec_depend>python3-tqdm</exec_depend>
 

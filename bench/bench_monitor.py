@@ -3,8 +3,10 @@ filter alone, the risk assessment alone and the node shell's per-update work as 
 
 Synthetic 200 Hz IMU on the thesis tractor: a slow tilt (0..40 deg roll back and forth) with a
 left turn at 3 m/s and seeded noise, CAN speed every 10th sample (timed separately). Each call
-is timed with time.perf_counter_ns; p50 / p99 / max in microseconds; one core, one process.
-Target: Monitor.update_imu p99 <= 0.25 ms (250 µs).
+is timed with time.perf_counter_ns (wall: includes the times the process is preempted on a shared
+machine) and, for Monitor.update_imu, also with time.thread_time_ns (this thread's CPU time: the
+code's own cost); p50 / p99 / max in microseconds; one core, one process; the load average is
+printed. Target: Monitor.update_imu p99 <= 0.25 ms (250 µs).
 
     .venv/bin/python bench/bench_monitor.py [--samples 20000] [--tractor config/standard_tractor_cab.yaml]
 """
@@ -65,18 +67,20 @@ def stats_us(ns):
 
 def bench_monitor(tractor, settings, imu, speed):
     mon = Monitor(tractor, settings)
-    t_imu, t_speed, outs = [], [], []
-    pc = time.perf_counter_ns
+    t_imu, t_cpu, t_speed, outs = [], [], [], []
+    pc, tc = time.perf_counter_ns, time.thread_time_ns
     for s, m in zip(imu, speed):
         if m is not None:
             a = pc()
             mon.update_measurement(m)
             t_speed.append(pc() - a)
+        c = tc()
         a = pc()
         out = mon.update_imu(s)
         t_imu.append(pc() - a)
+        t_cpu.append(tc() - c)
         outs.append(out)
-    return t_imu, t_speed, outs, mon
+    return t_imu, t_cpu, t_speed, outs, mon
 
 
 def bench_filter(settings, imu, speed):
@@ -161,7 +165,8 @@ def main(argv=None) -> int:
     # warm-up (imports, caches), not timed
     bench_monitor(tractor, settings, imu[:500], speed[:500])
 
-    t_mon, t_speed, outs, mon = bench_monitor(tractor, settings, imu, speed)
+    load_before = os.getloadavg()
+    t_mon, t_cpu, t_speed, outs, mon = bench_monitor(tractor, settings, imu, speed)
     t_filt, ests = bench_filter(settings, imu, speed)
     t_risk = bench_risk(tractor, settings, ests)
     t_pred, t_pred_pnr = bench_predict(tractor, settings, ests)
@@ -171,12 +176,16 @@ def main(argv=None) -> int:
     for o in outs:
         levels[o.level.name] = levels.get(o.level.name, 0) + 1
     print(f'# bench_monitor: {n} IMU samples at {RATE_HZ} Hz (synthetic), {len(t_speed)} CAN speed updates')
-    print(f'python {platform.python_version()}, {platform.machine()}, numpy {np.__version__}; '
-          f'levels seen: {levels}; imu rejected: {mon.counts()["imu"]["rejected"]}')
+    load = os.getloadavg()
+    print(f'python {platform.python_version()}, {platform.machine()}, {os.cpu_count()} cores, numpy {np.__version__}; '
+          f'load average {load_before[0]:.2f} before, {load[0]:.2f} after (1 min); '
+          f'levels seen: {levels}; imu rejected: {mon.counts()["imu"]["rejected"]}; '
+          f'predictor runs in the monitor: {mon.predictions} of {len(t_mon)} IMU steps')
     print()
     print('| step | calls | p50 µs | p99 µs | max µs | mean µs |')
     print('|---|---:|---:|---:|---:|---:|')
     rows = [('Monitor.update_imu (filter + risk + level)', t_mon),
+            ('Monitor.update_imu, thread CPU time (without preemption)', t_cpu),
             ('  RollFilter.update_imu (EKF predict + gyro/accel update)', t_filt),
             ('  RiskAssessor.assess (margins, TTR, ROPS energy, prediction, level)', t_risk),
             ('    Predictor.update (point-of-no-return look-ahead, 3 s)', t_pred),
@@ -188,10 +197,11 @@ def main(argv=None) -> int:
     for name, t in rows:
         p50, p99, mx, mean = stats_us(t)
         print(f'| {name} | {len(t)} | {p50:.1f} | {p99:.1f} | {mx:.1f} | {mean:.1f} |')
-    p99 = stats_us(t_mon)[1]
+    p99, p99_cpu = stats_us(t_mon)[1], stats_us(t_cpu)[1]
     print()
-    print(f'Monitor.update_imu p99 {p99:.1f} µs: {"meets" if p99 <= 250 else "MISSES"} the 250 µs target '
-          f'({1e6 / 1000:.0f} µs between samples at 1 kHz).')
+    print(f'Monitor.update_imu p99 {p99:.1f} µs wall, {p99_cpu:.1f} µs CPU: wall '
+          f'{"meets" if p99 <= 250 else "MISSES"}, CPU {"meets" if p99_cpu <= 250 else "MISSES"} the 250 µs '
+          f'target ({1e6 / 1000:.0f} µs between samples at 1 kHz).')
     return 0
 
 

@@ -18,6 +18,15 @@ until it has delivered valid, advancing data for ``inputs.recovery_hold_s``: the
 the estimator is not initialised, the level is SENSOR_FAULT. A measurement the filter gates is
 an inconsistency between sensors (wheel slip, a bump), reported in its own diagnostic; the
 sensor is alive and no fault follows.
+
+The point-of-no-return prediction (``risk/predict.py``, a 3 s look-ahead with a safe-speed
+bisection) runs on the output schedule, not after every IMU sample: on a fixed grid of the
+monitor clock at ``output_rate_hz`` (the first step at or after each grid point, the steps that
+publish ``/rollover/state``), on the first step after a fault, and again on any step whose level
+would change with the held prediction (that step is assessed anew with a fresh one, so a level
+change never rests on a held prediction). Between those steps the last prediction is held, its
+time to the point of no return counted down by the clock. Deterministic: the same inputs and
+arrival times give the same prediction steps, live or replayed.
 """
 from __future__ import annotations
 
@@ -28,6 +37,7 @@ from dataclasses import dataclass, field
 from rollover_monitor.estimation.filter import Estimate, RollFilter
 from rollover_monitor.estimation.samples import ImuSample, ScalarMeasurement
 from rollover_monitor.risk.assess import RiskAssessor, RiskFigures
+from rollover_monitor.risk.predict import Prediction
 from rollover_monitor.risk.levels import Level
 from rollover_monitor.settings import MonitorSettings
 
@@ -130,6 +140,12 @@ class Monitor:
         self._gate_streak = dict.fromkeys(_GATES, 0)
         self._gate_reported: dict = {}
         self._imu_offset_ns = 0               # stamp - arrival of the last IMU sample the filter took
+        # the prediction's grid (see the module docstring): period, next grid point, held result
+        self._pred_period_ns = max(int(round(1e9 / float(getattr(settings, 'output_rate_hz', 50.0)))), 1)
+        self._pred_next_ns: int | None = None
+        self._pred: Prediction | None = None
+        self._pred_ns = 0
+        self.predictions = 0                  # predictor runs (the rest of the steps held one)
 
     # ---------------------------------------------------------------- inputs
     def update_imu(self, sample: ImuSample, arrival_ns: int | None = None, frame_id: str | None = None) -> MonitorOutput:
@@ -325,19 +341,53 @@ class Monitor:
         old = self.risk.levels.level if self.last is not None else None
         if fault:
             risk = self.risk.assess(now, 0.0, 0.0, 0.0, 0.0, fault=True, fault_reason=fault)
+            self._pred = None                        # the next step with figures predicts afresh
         else:
             rate = est.roll_angle_rate if math.isfinite(est.roll_angle_rate) else est.roll_rate
             pitch = est.pitch if math.isfinite(est.pitch) else 0.0
             pitch_rate = est.pitch_rate if math.isfinite(est.pitch_rate) else 0.0
             long_accel = est.long_accel if math.isfinite(est.long_accel) else 0.0
-            risk = self.risk.assess(now, est.roll, rate, est.speed, est.yaw_rate,
-                                    pitch=pitch, pitch_rate=pitch_rate, long_accel=long_accel)
+            args = (now, est.roll, rate, est.speed, est.yaw_rate)
+            kw = {'pitch': pitch, 'pitch_rate': pitch_rate, 'long_accel': long_accel}
+            held = self._held_prediction(now)
+            if held is None:
+                risk = self.risk.assess(*args, prediction=self._predict(*args), **kw)
+            else:
+                levels = self.risk.levels
+                before = dict(vars(levels))
+                risk = self.risk.assess(*args, prediction=held, **kw)
+                if old is not None and risk.level != old:
+                    vars(levels).update(before)      # a level change: judge it on a fresh prediction
+                    risk = self.risk.assess(*args, prediction=self._predict(*args), **kw)
         if old is not None and risk.level != old:
             self.level_changes.append((now, old, risk.level))
             events.append(f'level {old.name} -> {risk.level.name}')
         out = MonitorOutput(stamp, risk.level, risk, est, source, accepted, reason, events, now)
         self.last = out
         return out
+
+    def _held_prediction(self, now: int) -> Prediction | None:
+        """The held prediction counted down to `now`, or None when a fresh one is due."""
+        nxt, pred = self._pred_next_ns, self._pred
+        if pred is None or nxt is None or now >= nxt or now < nxt - 2 * self._pred_period_ns:
+            return None                              # due, none yet, or a new time line
+        ttp = pred.time_to_pnr_s
+        if 0.0 < ttp < math.inf:
+            ttp = max(ttp - (now - self._pred_ns) * 1e-9, 0.0)
+        return Prediction(ttp, pred.safe_speed_factor, pred.max_yaw_rate, pred.ltr, pred.peak_ltr)
+
+    def _predict(self, now, roll, rate, speed, yaw_rate) -> Prediction:
+        """Run the predictor at `now` and hold its result until the next grid point."""
+        pred = self.risk.predictor.update(now, roll, rate, speed, yaw_rate)
+        self.predictions += 1
+        self._pred, self._pred_ns = pred, now
+        period, nxt = self._pred_period_ns, self._pred_next_ns
+        if nxt is None or now < nxt - 2 * period:
+            nxt = now
+        if nxt <= now:
+            nxt += ((now - nxt) // period + 1) * period
+        self._pred_next_ns = nxt
+        return pred
 
     # ---------------------------------------------------------------- diagnostics
     def counts(self) -> dict:

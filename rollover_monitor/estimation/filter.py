@@ -122,6 +122,7 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from scipy.stats import chi2
 
+from rollover_monitor.estimation import kernel
 from rollover_monitor.estimation.config import FilterConfig
 from rollover_monitor.estimation.samples import NOT_PROVIDED, QUANTITIES, ImuSample, ScalarMeasurement
 
@@ -153,7 +154,6 @@ _RECOVERY_STATES = {
     'can_speed': (I_V, I_S),
 }
 _MIN_COS_PITCH = 1e-3
-_EYE = np.eye(N_STATES)
 
 
 @dataclass(frozen=True)
@@ -316,8 +316,10 @@ class RollFilter:
         self.counters = _new_counters()
         self._q_cache: dict = {}
         self._innov: dict = {}
-        #: True: every update through filterpy's ExtendedKalmanFilter.update (the reference)
+        #: True: every predict and update through filterpy's ExtendedKalmanFilter with numpy (the
+        #: reference formulation); False: the same equations in the compiled kernel (kernel.py)
         self.reference_update = False
+        kernel.warm_up()                   # load or compile the kernel now, not on the first sample
         self._ekf = _RollEKF()
         self._last_speed: Optional[tuple[int, float, float]] = None
         self._clear()
@@ -452,7 +454,11 @@ class RollFilter:
             r_accel = self._adapt_accel_noise(z_a - hx_a, H_a, r_accel, dt_ns * 1e-9) if use_a else r_accel
             a_ok, a_nis, a_note = (self._gate('accel', z_a - hx_a, H_a, r_accel) if use_a
                                    else (False, 0.0, ''))
-            if g_ok and a_ok:              # one joint update == the two sequential ones
+            if g_ok and a_ok and not self.reference_update:     # one joint update (kernel)
+                ekf = self._ekf
+                ekf.x, ekf.P = kernel.stacked_update(ekf.x, ekf.P, H_g, r_gyro, z_g - hx_g,
+                                                     H_a, r_accel, z_a - hx_a)
+            elif g_ok and a_ok:            # one joint update == the two sequential ones
                 R6 = np.zeros((6, 6))
                 R6[:3, :3] = r_gyro
                 R6[3:, 3:] = r_accel
@@ -731,6 +737,10 @@ class RollFilter:
                 self._q_cache.clear()
             self._q_cache[dt] = Q
 
+        if not self.reference_update:
+            ekf.x = xn
+            ekf.P = kernel.predict_covariance(ekf.P, F, Q, _VAR_CAP)
+            return
         ekf.next_x = xn
         ekf.F = F
         ekf.Q = Q
@@ -859,11 +869,14 @@ class RollFilter:
               R: np.ndarray, states: Optional[tuple] = None) -> tuple[bool, float, str]:
         """NIS gate of innovation ``y``; returns (fuse it, nis, note).  Counts rejections.
         P·Hᵀ, S and S⁻¹ are kept (``self._innov[name]``) for the update that follows."""
-        PHT = self._ekf.P @ H.T
-        S = H @ PHT + R
-        S_inv = np.linalg.inv(S)
+        if self.reference_update:
+            PHT = self._ekf.P @ H.T
+            S = H @ PHT + R
+            S_inv = np.linalg.inv(S)
+            nis = float((y.T @ S_inv @ y)[0, 0])
+        else:
+            PHT, S, S_inv, nis = kernel.innovation(self._ekf.P, H, R, y)
         self._innov[name] = (PHT, S, S_inv)
-        nis = float((y.T @ S_inv @ y)[0, 0])
         if not math.isfinite(nis):
             raise FloatingPointError(f'{name}: NIS not finite')
         self._nis_sum[name] += nis
@@ -905,10 +918,7 @@ class RollFilter:
             ekf.update(z, HJacobian=lambda _x: H, Hx=lambda _x: hx, R=R)
             return
         PHT, _S, S_inv = innov
-        K = PHT @ S_inv
-        ekf.x = ekf.x + K @ (z - hx)
-        I_KH = _EYE - K @ H
-        ekf.P = I_KH @ ekf.P @ I_KH.T + K @ R @ K.T
+        ekf.x, ekf.P = kernel.joseph_update(ekf.x, ekf.P, PHT, S_inv, H, R, z - hx)
 
     def _inflate_to_admit(self, states: tuple, y: np.ndarray, H: np.ndarray, R: np.ndarray,
                           threshold: float, S: np.ndarray) -> None:

@@ -72,9 +72,11 @@ class RiskAssessor:
 
     def assess(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
                fault: bool = False, fault_reason: str = '', pitch: float = 0.0, pitch_rate: float = 0.0,
-               long_accel: float = 0.0) -> RiskFigures:
+               long_accel: float = 0.0, prediction=None) -> RiskFigures:
         """Risk figures of one estimate. Pitch and pitch rate move the tilt about a 3D tipping axis;
-        pitch, speed, yaw rate and longitudinal acceleration give the heading-driven tilt rate."""
+        pitch, speed, yaw rate and longitudinal acceleration give the heading-driven tilt rate.
+        ``prediction``: a ``Prediction`` the caller ran (or holds) for this step; None runs the
+        predictor here."""
         if fault:
             level = self.levels.update(stamp_ns, math.nan, math.nan, math.nan, math.nan, True)
             stop = self.advice.stop_on_fault
@@ -104,7 +106,7 @@ class RiskAssessor:
         tilt_rate = sign * heading_tilt.tilt_rate(roll, pitch, speed, yaw_rate, long_accel)
         e_rops, continuous = table.lookup(slope, max(kinetic - barrier, 0.0))
         ratio = e_rops / self.rating
-        pred = self.predictor.update(stamp_ns, roll, roll_rate, speed, yaw_rate)
+        pred = prediction if prediction is not None else self.predictor.update(stamp_ns, roll, roll_rate, speed, yaw_rate)
         # The predicted time to the point of no return meets the time-to-rollover thresholds.
         level = self.levels.update(stamp_ns, math.degrees(margin), min(ttr, pred.time_to_pnr_s), energy_margin,
                                    ratio, False)

@@ -1,0 +1,113 @@
+"""Compiled linear algebra of one Kalman filter step (numba): the part of the EKF that numpy runs
+as dozens of small-matrix calls, each costing more in call overhead than in arithmetic.
+
+Generic, not the model: the filter (``filter.py``) computes the state propagation, F, Q, h(x) and
+H as before and hands them here. These are filterpy's own equations, written once in compiled form:
+
+* ``predict_covariance``: ``P = F P Fᵀ + Q`` (filterpy ``ExtendedKalmanFilter.predict``), then the
+  filter's 1-sigma caps (congruence scaling, stays PSD) and symmetrisation;
+* ``innovation``: ``P Hᵀ``, ``S = H P Hᵀ + R``, ``S⁻¹`` and the normalised innovation squared
+  ``yᵀ S⁻¹ y`` (the gate);
+* ``joseph_update``: ``K = P Hᵀ S⁻¹``, ``x += K y``, ``P = (I − K H) P (I − K H)ᵀ + K R Kᵀ``
+  (filterpy ``ExtendedKalmanFilter.update``, Joseph form) with the gate's ``P Hᵀ`` and ``S⁻¹``;
+* ``stacked_update``: the same for two measurements fused in one update (gyro and accelerometer).
+
+``RollFilter.reference_update = True`` runs filterpy's predict and update with numpy instead;
+``test/test_filter_update.py`` shows both equal within 1e-9 on the demo and the test recordings.
+The node and the replay run the same functions (both through ``RollFilter``).
+
+Compiled once per machine: ``cache=True`` keeps the machine code beside this file (or in numba's
+user cache when that is not writable), and ``warm_up()`` (called when a filter is built) loads or
+compiles it before the first sample, so no sample pays for compilation.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def predict_covariance(P, F, Q, var_cap):
+    """``F P Fᵀ + Q``; variances above ``var_cap`` scaled down (P·s·sᵀ); symmetrised."""
+    Pn = F @ P @ F.T + Q
+    n = Pn.shape[0]
+    over = False
+    for i in range(n):
+        if Pn[i, i] > var_cap[i]:
+            over = True
+    if over:
+        s = np.empty(n)
+        for i in range(n):
+            s[i] = np.sqrt(min(1.0, var_cap[i] / max(Pn[i, i], 1e-300)))
+        for i in range(n):
+            for j in range(n):
+                Pn[i, j] = Pn[i, j] * s[i] * s[j]
+    out = np.empty_like(Pn)
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
+    return out
+
+
+@njit(cache=True)
+def innovation(P, H, R, y):
+    """(P Hᵀ, S = H P Hᵀ + R, S⁻¹, NIS = yᵀ S⁻¹ y) of innovation ``y``."""
+    PHT = P @ np.ascontiguousarray(H.T)
+    S = H @ PHT + R
+    S_inv = np.linalg.inv(S)
+    nis = (y.T @ S_inv @ y)[0, 0]
+    return PHT, S, S_inv, nis
+
+
+@njit(cache=True)
+def joseph_update(x, P, PHT, S_inv, H, R, y):
+    """(x + K y, (I − K H) P (I − K H)ᵀ + K R Kᵀ) with K = P Hᵀ S⁻¹."""
+    K = PHT @ S_inv
+    xn = x + K @ y
+    I_KH = np.eye(P.shape[0]) - K @ H
+    Pn = I_KH @ P @ np.ascontiguousarray(I_KH.T) + K @ R @ np.ascontiguousarray(K.T)
+    return xn, Pn
+
+
+@njit(cache=True)
+def stacked_update(x, P, H1, R1, y1, H2, R2, y2):
+    """One update with measurements 1 and 2 stacked (R block-diagonal): ``joseph_update`` of
+    ``[H1; H2]``, ``diag(R1, R2)``, ``[y1; y2]``."""
+    m1, m2 = H1.shape[0], H2.shape[0]
+    n = H1.shape[1]
+    H = np.empty((m1 + m2, n))
+    H[:m1] = H1
+    H[m1:] = H2
+    R = np.zeros((m1 + m2, m1 + m2))
+    R[:m1, :m1] = R1
+    R[m1:, m1:] = R2
+    y = np.empty((m1 + m2, 1))
+    y[:m1] = y1
+    y[m1:] = y2
+    PHT, _S, S_inv, _nis = innovation(P, H, R, y)
+    return joseph_update(x, P, PHT, S_inv, H, R, y)
+
+
+_warm = False
+
+
+def warm_up() -> None:
+    """Load (or compile, the first time on a machine) every kernel for the filter's array types."""
+    global _warm
+    if _warm:
+        return
+    n = 11
+    x = np.zeros((n, 1))
+    P = np.eye(n)
+    H3 = np.zeros((3, n))
+    H3[0, 0] = H3[1, 1] = H3[2, 2] = 1.0
+    H1 = np.zeros((1, n))
+    H1[0, 0] = 1.0
+    R3, R1 = np.eye(3), np.eye(1)
+    y3, y1 = np.zeros((3, 1)), np.zeros((1, 1))
+    predict_covariance(P, np.eye(n), np.eye(n), np.full(n, 0.5))
+    for H, R, y in ((H3, R3, y3), (H1, R1, y1)):
+        PHT, _S, S_inv, _nis = innovation(P, H, R, y)
+        joseph_update(x, P, PHT, S_inv, H, R, y)
+    stacked_update(x, P, H3, R3, y3, H3, R3, y3)
+    _warm = True
