@@ -292,6 +292,7 @@ class RollFilter:
         self._cfg = config if config is not None else FilterConfig()
         cfg = self._cfg
         self._rot = cfg.rotation()
+        self._rot_identity = bool(np.array_equal(self._rot, np.eye(3)))
         self._g = float(cfg.gravity)
         p = cfg.gate_probability
         self._gate_nis = {dim: (math.inf if p >= 1.0 else float(chi2.ppf(p, dim)))
@@ -571,6 +572,11 @@ class RollFilter:
         if cov_g is NOT_PROVIDED and cov_a is NOT_PROVIDED:
             return 'neither angular velocity nor linear acceleration provided (covariance[0] = -1)'
         rot = self._rot
+        if self._rot_identity:             # the usual mount: no rotation to apply
+            r_gyro = None if cov_g is NOT_PROVIDED else (self._r_gyro_default if cov_g is None else cov_g)
+            r_accel = None if cov_a is NOT_PROVIDED else (
+                self._r_accel_default if cov_a is None else cov_a + self._accel_model_var)
+            return int(stamp), gyro, accel, r_gyro, r_accel
         if cov_g is NOT_PROVIDED:
             r_gyro = None
         else:
@@ -687,6 +693,8 @@ class RollFilter:
 
     def _healthy(self) -> bool:
         # one sum each: finite exactly when every element is (an inf or NaN carries through)
+        if not self.reference_update:
+            return kernel.all_finite(self._ekf.x, self._ekf.P)
         return math.isfinite(float(self._ekf.x.sum()) + float(self._ekf.P.sum()))
 
     def _predict(self, dt_total: float) -> None:
@@ -822,7 +830,9 @@ class RollFilter:
         self._accel_y1 += alpha * (y1 - self._accel_y1)
         self._accel_y2 += alpha * (y1 * y1 - self._accel_y2)
         var = self._accel_y2 - self._accel_y1 ** 2
-        explained = np.diag(H @ self._ekf.P @ H.T) + np.diag(R)
+        P = self._ekf.P
+        hph = np.diag(H @ P @ H.T) if self.reference_update else kernel.projected_variance(P, H)
+        explained = hph + np.diag(R)
         extra = np.maximum(var - explained, 0.0)
         return R + np.diag(extra)
 

@@ -88,6 +88,34 @@ def stacked_update(x, P, H1, R1, y1, H2, R2, y2):
     return joseph_update(x, P, PHT, S_inv, H, R, y)
 
 
+@njit(cache=True)
+def projected_variance(P, H):
+    """The diagonal of ``H P Hᵀ`` (the variance of each measured quantity the state explains)."""
+    m, n = H.shape
+    out = np.zeros(m)
+    for k in range(m):
+        acc = 0.0
+        for i in range(n):
+            hi = H[k, i]
+            if hi != 0.0:
+                for j in range(n):
+                    acc += hi * P[i, j] * H[k, j]
+        out[k] = acc
+    return out
+
+
+@njit(cache=True)
+def all_finite(x, P):
+    """True when every element of the state and the covariance is finite."""
+    for v in x.flat:
+        if not np.isfinite(v):
+            return False
+    for v in P.flat:
+        if not np.isfinite(v):
+            return False
+    return True
+
+
 _warm = False
 
 
@@ -110,4 +138,6 @@ def warm_up() -> None:
         PHT, _S, S_inv, _nis = innovation(P, H, R, y)
         joseph_update(x, P, PHT, S_inv, H, R, y)
     stacked_update(x, P, H3, R3, y3, H3, R3, y3)
+    projected_variance(P, H3)
+    all_finite(x, P)
     _warm = True

@@ -72,8 +72,8 @@ class RolloverMonitorNode(Node):
         base = qos_for_topic(topics.IMU)
         imu_qos = QoSProfile(history=base.history, depth=IMU_QUEUE_DEPTH, reliability=base.reliability,
                              durability=base.durability)
-        sub(message_class(topics.INPUT_TOPICS[topics.IMU]), topics.ros_name(topics.IMU), self._on_imu, imu_qos,
-            event_callbacks=lost['imu'])
+        self._imu_sub = sub(message_class(topics.INPUT_TOPICS[topics.IMU]), topics.ros_name(topics.IMU),
+                            self._on_imu, imu_qos, event_callbacks=lost['imu'])
         # CAN values come either from the node's own bus reader (can.enabled: it publishes /can/*
         # and feeds the monitor directly) or from /can/* topics (another CAN driver, bag playback).
         # Never both: the node would otherwise receive its own publications and count each twice.
@@ -102,8 +102,23 @@ class RolloverMonitorNode(Node):
     def _now(self) -> int:
         return self.get_clock().now().nanoseconds
 
-    @guarded('imu')
     def _on_imu(self, msg):
+        """One IMU sample, then every other one already queued, in arrival order. The executor
+        costs more per callback than the monitor's step (it rebuilds its wait set and wraps each
+        callback in a task); a node woken with several samples waiting (a fast IMU, a busy
+        machine) takes the rest straight from the subscription in the same callback. Each sample
+        still gets its own arrival time and its own monitor step."""
+        self._imu_step(msg)
+        sub = self._imu_sub
+        for _ in range(IMU_QUEUE_DEPTH):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                break
+            self._imu_step(taken[0])
+
+    @guarded('imu')
+    def _imu_step(self, msg):
         now = self._now()
         self.blackbox.add(topics.IMU, topics.INPUT_TOPICS[topics.IMU], now, msg)
         self._handle(self.pipeline.imu(conversions.imu_sample(msg), now, msg.header.frame_id))
