@@ -1,6 +1,7 @@
-"""The filter's update with the gate's innovation covariance (S computed once) gives what
-filterpy's ExtendedKalmanFilter.update gives, within 1e-9, on the demo recording and on the
-synthetic tip recording: every IMU sample and CAN value, state and covariance after each; and on
+"""The filter's compiled step (estimation/kernel.py: predict covariance, gate, Joseph update, the
+innovation covariance computed once) gives what filterpy's ExtendedKalmanFilter predict and update
+give with numpy (``reference_update``), within 1e-9, on the demo recording, the short field
+recording and the synthetic tip recording: every IMU sample and CAN value, state and covariance after each; and on
 a drive whose sensors disagree: the accelerometer gated (its noise adapting), gate recoveries of
 the gyro (re-initialised states), the wheel speed (opening the slip state) and the CAN roll
 (inflated to admit it)."""
@@ -10,6 +11,7 @@ import numpy as np
 import pytest
 
 from rollover_monitor import conversions
+from rollover_monitor.estimation import kernel
 from rollover_monitor.estimation.filter import RollFilter
 from rollover_monitor.estimation.samples import ImuSample, ScalarMeasurement
 from rollover_monitor.recordings import synthetic
@@ -45,12 +47,15 @@ def disagreeing_inputs():
                 yield ScalarMeasurement(t + 3_000_000, 'roll', roll + math.radians(25.0))
 
 
-@pytest.mark.parametrize('which', ['demo', 'tip', 'disagreeing'])
+RECORDINGS = {'demo': ROOT / 'bags' / 'demo', 'field_short': ROOT / 'bags' / 'field' / 'short'}
+
+
+@pytest.mark.parametrize('which', ['demo', 'field_short', 'tip', 'disagreeing'])
 def test_update_equals_filterpy_reference(which, tmp_path):
     if which == 'disagreeing':
         samples = disagreeing_inputs()
     else:
-        bag = ROOT / 'bags' / 'demo' if which == 'demo' else synthetic.write_bag(tmp_path / 'tip', synthetic.tip_messages())
+        bag = RECORDINGS[which] if which in RECORDINGS else synthetic.write_bag(tmp_path / 'tip', synthetic.tip_messages())
         samples = inputs_of(bag)
     cfg = build_settings(defaults()).filter
     fast, ref = RollFilter(cfg), RollFilter(cfg)
@@ -73,3 +78,18 @@ def test_update_equals_filterpy_reference(which, tmp_path):
         recovered = {k: v for k, v in fast.counters.items() if k.endswith('_gate_recovered')}
         assert all(recovered[f'{k}_gate_recovered'] >= 1 for k in ('gyro', 'can_speed', 'can_roll')), recovered
         assert fast.counters['accel_rejected'] > 0
+
+
+def test_kernel_is_compiled_when_a_filter_is_built():
+    """No sample pays for compilation: building a filter loads (or compiles) every kernel for the
+    filter's array types, and the first sample runs on the already-compiled code."""
+    RollFilter()
+    compiled = {f.__name__: len(f.signatures) for f in (kernel.predict_covariance, kernel.innovation,
+                                                        kernel.joseph_update, kernel.stacked_update,
+                                                        kernel.projected_variance, kernel.all_finite)}
+    assert all(compiled.values()), compiled
+    before = {f.__name__: len(f.signatures) for f in (kernel.innovation, kernel.joseph_update)}
+    f = RollFilter()
+    for s in list(disagreeing_inputs())[:50]:
+        f.update_imu(s) if hasattr(s, 'gyro') else f.update_scalar(s)
+    assert {fn.__name__: len(fn.signatures) for fn in (kernel.innovation, kernel.joseph_update)} == before

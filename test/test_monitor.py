@@ -165,3 +165,32 @@ def test_required_slope_silence_is_a_sensor_fault():
     assert out.level == Level.OK
     out = m.tick(s + 501 * MS)                 # slope silent past its 0.5 s timeout (IMU too)
     assert out.level == Level.SENSOR_FAULT and 'slope silent' in out.risk.reasons[0]
+
+
+def _tipping_run(m):
+    """A tractor tilting from level to past its tipping angle at 200 Hz (CAN speed at 20 Hz): the
+    levels rise through CAUTION and WARNING to DANGER. (level, time to the point of no return) per step,
+    and whether each level change was judged on a prediction made at that step."""
+    seq, fresh_at_change = [], []
+    for i in range(1600):
+        s = i * 5 * MS
+        roll = math.radians(min(60.0, 0.04 * i))
+        if i % 10 == 0:
+            m.update_measurement(ScalarMeasurement(s, 'speed', 1.0))
+        before = m.risk.levels.level
+        out = m.update_imu(imu(s, roll, math.radians(0.04 * 200)))
+        seq.append((out.level, out.risk.time_to_pnr_s))
+        if i and out.level != before:
+            fresh_at_change.append(m._pred_ns == out.clock_ns)
+    return seq, fresh_at_change
+
+
+def test_prediction_runs_on_the_output_grid_and_at_every_level_change():
+    m = make(output_rate_hz=50.0)
+    seq, fresh = _tipping_run(m)
+    levels = {lv for lv, _ in seq}
+    assert {Level.CAUTION, Level.WARNING, Level.DANGER} <= levels
+    assert fresh and all(fresh)                     # no level change rests on a held prediction
+    assert m.predictions < len(seq) / 2             # 50 Hz grid against a 200 Hz IMU, plus the changes
+    again, _ = _tipping_run(make(output_rate_hz=50.0))
+    assert again == seq                             # deterministic: the same inputs, the same steps

@@ -26,10 +26,75 @@ import numpy as np
 from numba import njit
 
 
+# Small dense matrices (11 states, 1-6 measurements): plain loops beat a BLAS/LAPACK call here.
+@njit(cache=True)
+def _mm(A, B):
+    """A B."""
+    n, k = A.shape
+    m = B.shape[1]
+    C = np.zeros((n, m))
+    for i in range(n):
+        for p in range(k):
+            a = A[i, p]
+            if a != 0.0:
+                for j in range(m):
+                    C[i, j] += a * B[p, j]
+    return C
+
+
+@njit(cache=True)
+def _mmt(A, B):
+    """A Bᵀ."""
+    n, k = A.shape
+    m = B.shape[0]
+    C = np.empty((n, m))
+    for i in range(n):
+        for j in range(m):
+            acc = 0.0
+            for p in range(k):
+                acc += A[i, p] * B[j, p]
+            C[i, j] = acc
+    return C
+
+
+@njit(cache=True)
+def _inv(S):
+    """S⁻¹ by Gauss-Jordan elimination with partial pivoting (S: a small innovation covariance).
+    A singular S raises ZeroDivisionError (the filter resets on it, as on numpy's LinAlgError)."""
+    m = S.shape[0]
+    A = S.copy()
+    Inv = np.eye(m)
+    for c in range(m):
+        piv = c
+        big = abs(A[c, c])
+        for r in range(c + 1, m):
+            if abs(A[r, c]) > big:
+                big = abs(A[r, c])
+                piv = r
+        if not big > 0.0:
+            raise ZeroDivisionError('singular innovation covariance')
+        if piv != c:
+            for j in range(m):
+                A[c, j], A[piv, j] = A[piv, j], A[c, j]
+                Inv[c, j], Inv[piv, j] = Inv[piv, j], Inv[c, j]
+        d = A[c, c]
+        for j in range(m):
+            A[c, j] /= d
+            Inv[c, j] /= d
+        for r in range(m):
+            if r != c:
+                f = A[r, c]
+                if f != 0.0:
+                    for j in range(m):
+                        A[r, j] -= f * A[c, j]
+                        Inv[r, j] -= f * Inv[c, j]
+    return Inv
+
+
 @njit(cache=True)
 def predict_covariance(P, F, Q, var_cap):
     """``F P Fᵀ + Q``; variances above ``var_cap`` scaled down (P·s·sᵀ); symmetrised."""
-    Pn = F @ P @ F.T + Q
+    Pn = _mmt(_mm(F, P), F) + Q
     n = Pn.shape[0]
     over = False
     for i in range(n):
@@ -52,20 +117,24 @@ def predict_covariance(P, F, Q, var_cap):
 @njit(cache=True)
 def innovation(P, H, R, y):
     """(P Hᵀ, S = H P Hᵀ + R, S⁻¹, NIS = yᵀ S⁻¹ y) of innovation ``y``."""
-    PHT = P @ np.ascontiguousarray(H.T)
-    S = H @ PHT + R
-    S_inv = np.linalg.inv(S)
-    nis = (y.T @ S_inv @ y)[0, 0]
+    PHT = _mmt(P, H)
+    S = _mm(H, PHT) + R
+    S_inv = _inv(S)
+    m = S.shape[0]
+    nis = 0.0
+    for i in range(m):
+        for j in range(m):
+            nis += y[i, 0] * S_inv[i, j] * y[j, 0]
     return PHT, S, S_inv, nis
 
 
 @njit(cache=True)
 def joseph_update(x, P, PHT, S_inv, H, R, y):
     """(x + K y, (I − K H) P (I − K H)ᵀ + K R Kᵀ) with K = P Hᵀ S⁻¹."""
-    K = PHT @ S_inv
-    xn = x + K @ y
-    I_KH = np.eye(P.shape[0]) - K @ H
-    Pn = I_KH @ P @ np.ascontiguousarray(I_KH.T) + K @ R @ np.ascontiguousarray(K.T)
+    K = _mm(PHT, S_inv)
+    xn = x + _mm(K, y)
+    I_KH = np.eye(P.shape[0]) - _mm(K, H)
+    Pn = _mmt(_mm(I_KH, P), I_KH) + _mmt(_mm(K, R), K)
     return xn, Pn
 
 
