@@ -56,13 +56,13 @@ def write_bench_bag(path, seconds, storage):
 
 
 def ceiling(path):
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     n = 0
     with AnyReader([Path(path)], default_typestore=bagmsg.typestore()) as r:
         for conn, _t, raw in r.messages():
             r.deserialize(raw, conn.msgtype)
             n += 1
-    return n, time.perf_counter() - t0
+    return n, time.perf_counter() - t0, time.process_time() - c0
 
 
 class Timers:
@@ -113,9 +113,10 @@ def main(argv=None) -> int:
         print(f'bag: {n_msgs:,} messages ({n_imu:,} IMU at 200 Hz, {args.seconds:g} s), {args.storage}, '
               f'{size / 1e6:.1f} MB (written in {t_write:.1f} s)')
 
-        n_ceil, t_ceil = ceiling(bag)
+        n_ceil, t_ceil, cpu_ceil = ceiling(bag)
         rate_ceil = n_ceil / t_ceil
-        print(f'ceiling: rosbags read + deserialise      {rate_ceil:10,.0f} msg/s  ({t_ceil:.2f} s)')
+        print(f'ceiling: rosbags read + deserialise      {rate_ceil:10,.0f} msg/s  ({t_ceil:.2f} s; '
+              f'{n_ceil / cpu_ceil:,.0f} msg per CPU second)')
 
         tm = Timers()
         for name in ('update_imu', 'update_measurement', 'tick'):
@@ -128,9 +129,9 @@ def main(argv=None) -> int:
         tm.wrap(replay_mod, 'build_summary', 'summary')
         tm.wrap(replay_mod, 'write_summary', 'summary')
         try:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = replay_mod.replay(bag, Path(tmp) / 'out', tractor=tractor)
-            t_replay = time.perf_counter() - t0
+            t_replay, cpu_replay = time.perf_counter() - t0, time.process_time() - c0
         finally:
             tm.restore()
         rate = res.messages / t_replay
@@ -139,7 +140,11 @@ def main(argv=None) -> int:
         ratio = rate / rate_ceil
         print(f'ratio replay / ceiling: {ratio:.3f}   ({"meets" if ratio >= 0.25 else "MISSES"} the 0.25 floor; '
               f'goal 0.5 {"met" if ratio >= 0.5 else "not met"})')
+        cpu_ratio = (res.messages / cpu_replay) / (n_ceil / cpu_ceil)
+        print(f'ratio in CPU time (each run\'s own process CPU seconds, not its share of a busy machine): '
+              f'{cpu_ratio:.3f}   (replay {res.messages / cpu_replay:,.0f} msg per CPU second)')
         out_size = sum(p.stat().st_size for p in (Path(tmp) / 'out' / 'output_bag').iterdir())
+        print(f'load average after the replay {os.getloadavg()[0]:.1f}')
         print(f'output bag: {out_size / 1e6:.1f} MB, {sum(res.summary["outputs"].values()):,} output messages '
               f'({", ".join(f"{k} {v:,}" for k, v in sorted(res.summary["outputs"].items()))})')
         print('where the replay time goes:')

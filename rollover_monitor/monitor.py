@@ -20,13 +20,18 @@ an inconsistency between sensors (wheel slip, a bump), reported in its own diagn
 sensor is alive and no fault follows.
 
 The point-of-no-return prediction (``risk/predict.py``, a 3 s look-ahead with a safe-speed
-bisection) runs on the output schedule, not after every IMU sample: on a fixed grid of the
-monitor clock at ``output_rate_hz`` (the first step at or after each grid point, the steps that
-publish ``/rollover/state``), on the first step after a fault, and again on any step whose level
-would change with the held prediction (that step is assessed anew with a fresh one, so a level
-change never rests on a held prediction). Between those steps the last prediction is held, its
-time to the point of no return counted down by the clock. Deterministic: the same inputs and
-arrival times give the same prediction steps, live or replayed.
+bisection) runs on the output schedule, not after every IMU sample: once per output period
+(``output_rate_hz``) on the monitor clock, at the first step at or after each half-period point
+``(k + 1/2) / output_rate_hz`` (the state itself goes out on the whole points ``k /
+output_rate_hz``: the step that publishes it does not also pay for the look-ahead, and the state
+carries a prediction half a period old), on the first step after a fault, and again on any step
+whose level would change with the held prediction (that step is assessed anew with a fresh one,
+so a level change never rests on a held prediction). Between those steps the last prediction is
+held, its time to the point of no return counted down by the clock, while the predictor's slow
+trends (slope, yaw rate, speed) still follow every step. The cost: a level rise that only the
+prediction calls for comes at most one output period (20 ms at 50 Hz) later than with a
+look-ahead after every sample. Deterministic: the same
+inputs and arrival times give the same prediction steps, live or replayed.
 """
 from __future__ import annotations
 
@@ -359,6 +364,8 @@ class Monitor:
                 if old is not None and risk.level != old:
                     vars(levels).update(before)      # a level change: judge it on a fresh prediction
                     risk = self.risk.assess(*args, prediction=self._predict(*args), **kw)
+                else:
+                    self.risk.predictor.track(*args)   # the trends follow every step
         if old is not None and risk.level != old:
             self.level_changes.append((now, old, risk.level))
             events.append(f'level {old.name} -> {risk.level.name}')
@@ -381,12 +388,9 @@ class Monitor:
         pred = self.risk.predictor.update(now, roll, rate, speed, yaw_rate)
         self.predictions += 1
         self._pred, self._pred_ns = pred, now
-        period, nxt = self._pred_period_ns, self._pred_next_ns
-        if nxt is None or now < nxt - 2 * period:
-            nxt = now
-        if nxt <= now:
-            nxt += ((now - nxt) // period + 1) * period
-        self._pred_next_ns = nxt
+        period = self._pred_period_ns
+        half = period // 2
+        self._pred_next_ns = ((now - half) // period + 1) * period + half
         return pred
 
     # ---------------------------------------------------------------- diagnostics

@@ -353,8 +353,7 @@ class RollFilter:
                 gyro_bias=np.full(3, nan), roll_std=nan, roll_rate_std=nan, pitch_std=nan,
                 speed_std=nan)
         x = self._ekf.x[:, 0].tolist()     # plain floats: no numpy scalar per field
-        P = self._ekf.P
-        d = {i: float(P[i, i]) for i in (I_ROLL, I_P, I_PITCH, I_V)}
+        d = self._ekf.P.diagonal().tolist()
         roll, pitch = x[I_ROLL], x[I_PITCH]
         cp = math.cos(pitch)
         cp = math.copysign(max(abs(cp), _MIN_COS_PITCH), cp)
@@ -832,7 +831,7 @@ class RollFilter:
         var = self._accel_y2 - self._accel_y1 ** 2
         P = self._ekf.P
         hph = np.diag(H @ P @ H.T) if self.reference_update else kernel.projected_variance(P, H)
-        explained = hph + np.diag(R)
+        explained = hph + R.diagonal()
         extra = np.maximum(var - explained, 0.0)
         return R + np.diag(extra)
 

@@ -4,8 +4,8 @@ Rule (monitor clock only: the node's ROS clock on arrival, the replay's bag rece
 wall clock):
 
 * ``/rollover/state`` (``RolloverState``: level, stop request, every figure) at
-  ``output_rate_hz`` on a fixed grid of the monitor clock: the first IMU update at or after a
-  grid point publishes it (stamp = the IMU stamp the estimate stands at). Every IMU sample still
+  ``output_rate_hz`` on a fixed grid of the monitor clock (the whole multiples of
+  1 / ``output_rate_hz``): the first IMU update at or after a grid point publishes it (stamp = the IMU stamp the estimate stands at). Every IMU sample still
   goes through the filter; only the publication is paced (like robot_localization's
   ``frequency``). On a level change the state goes out at once, whatever the grid.
 * The clock ticks every ``tick_period_s(inputs)`` (``TICK_PERIOD_S``, shorter when an input
@@ -39,11 +39,13 @@ def tick_period_s(inputs) -> float:
 
 
 class _Grid:
-    """A fixed grid of the monitor clock: ``due(now)`` once per period."""
+    """A fixed grid of the monitor clock: ``due(now)`` once per period. ``absolute``: the grid
+    points are the whole multiples of the period on the clock (else: from the first step on)."""
 
-    def __init__(self, period_ns: int):
+    def __init__(self, period_ns: int, absolute: bool = False):
         self.period_ns = max(int(period_ns), 1)
         self.next_ns: int | None = None
+        self.absolute = absolute
 
     def due(self, now: int) -> bool:
         if self.next_ns is not None and now < self.next_ns - self.period_ns:
@@ -52,7 +54,7 @@ class _Grid:
 
     def advance(self, now: int) -> None:
         if self.next_ns is None:
-            self.next_ns = now
+            self.next_ns = (now // self.period_ns) * self.period_ns if self.absolute else now
         if self.next_ns <= now:
             self.next_ns += ((now - self.next_ns) // self.period_ns + 1) * self.period_ns
 
@@ -65,7 +67,8 @@ class OutputSchedule:
         self.monitor = monitor
         self.node = node
         rate = output_rate_hz if output_rate_hz is not None else getattr(monitor.settings, 'output_rate_hz', 50.0)
-        self.state_grid = _Grid(round(1e9 / float(rate)))
+        # whole multiples of the period: the monitor's prediction runs on the half points between
+        self.state_grid = _Grid(round(1e9 / float(rate)), absolute=True)
         self.diag_grid = _Grid(round(diagnostics_period_s * 1e9))
         self._imu_since_tick = False
         self._last_level = None

@@ -217,3 +217,10 @@ class Predictor:
         room = G * math.cos(roll) * math.tan(lim) - abs(G * math.sin(roll))
         max_r = max(room, 0.0) / speed if speed > 0.3 else math.inf
         return Prediction(ttp, factor, max_r, ltr, peak)
+
+    def track(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float) -> None:
+        """Follow the slow trends of one step without looking ahead (what ``update`` does before
+        its look-ahead): a caller that looks ahead less often than every step still feeds every
+        step here, so the trends do not depend on how often ``update`` runs."""
+        if self.s.enabled:
+            self._track(stamp_ns, roll, yaw_rate, speed)
