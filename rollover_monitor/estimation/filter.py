@@ -13,9 +13,10 @@ not chosen: its sigma-point cost is ~7x the linear filter's (facts.md: p50 124 �
 milli-radians), and the EKF's analytic Jacobians are cheap and deterministic.  Gating is done
 here *before* filterpy's update (filterpy applies every measurement it is given): the
 normalised innovation squared (NIS) ``yᵀ S⁻¹ y`` is compared with the chi-square quantile
-``gate_probability`` for the measurement dimension.  Measured on this machine (one core,
-200 Hz IMU + 20 Hz CAN speed, 60 s turn): ``update_imu`` (predict + gated 6-dim update)
-p50 ≈ 110 µs, p99 ≈ 225 µs; ``update_scalar`` p50 ≈ 75 µs, p99 ≈ 160 µs.
+``gate_probability`` for the measurement dimension.  The matrix algebra of predict, gate and
+update (filterpy's equations) runs in the compiled kernel ``estimation/kernel.py``;
+``reference_update = True`` runs filterpy's own predict and update instead (the reference the
+kernel is tested against).  Cost per update: ``bench/bench_monitor.py``.
 
 State (base frame, REP-103; index constants ``I_*``)
 ----------------------------------------------------
