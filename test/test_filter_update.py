@@ -55,7 +55,8 @@ def test_update_equals_filterpy_reference(which, tmp_path):
     if which == 'disagreeing':
         samples = disagreeing_inputs()
     else:
-        bag = RECORDINGS[which] if which in RECORDINGS else synthetic.write_bag(tmp_path / 'tip', synthetic.tip_messages())
+        bag = (RECORDINGS[which] if which in RECORDINGS
+               else synthetic.write_bag(tmp_path / 'tip', synthetic.tip_messages()))
         samples = inputs_of(bag)
     cfg = build_settings(defaults()).filter
     fast, ref = RollFilter(cfg), RollFilter(cfg)

@@ -106,7 +106,9 @@ class RiskAssessor:
         tilt_rate = sign * heading_tilt.tilt_rate(roll, pitch, speed, yaw_rate, long_accel)
         e_rops, continuous = table.lookup(slope, max(kinetic - barrier, 0.0))
         ratio = e_rops / self.rating
-        pred = prediction if prediction is not None else self.predictor.update(stamp_ns, roll, roll_rate, speed, yaw_rate)
+        pred = prediction
+        if pred is None:
+            pred = self.predictor.update(stamp_ns, roll, roll_rate, speed, yaw_rate)
         # The predicted time to the point of no return meets the time-to-rollover thresholds.
         level = self.levels.update(stamp_ns, math.degrees(margin), min(ttr, pred.time_to_pnr_s), energy_margin,
                                    ratio, False)
