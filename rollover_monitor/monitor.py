@@ -18,6 +18,12 @@ until it has delivered valid, advancing data for ``inputs.recovery_hold_s``: the
 the estimator is not initialised, the level is SENSOR_FAULT. A measurement the filter gates is
 an inconsistency between sensors (wheel slip, a bump), reported in its own diagnostic; the
 sensor is alive and no fault follows.
+
+The point-of-no-return prediction (``risk/predict.py``, a 3 s look-ahead with a safe-speed
+bisection) runs once per output period (``output_rate_hz``) on the stamps, on the first step
+after a fault and on any step whose level would change, and is held in between
+(``risk/prediction_schedule.py``). A level rise that only the prediction calls for comes at most
+one output period (20 ms at 50 Hz) later than with a look-ahead after every sample.
 """
 from __future__ import annotations
 

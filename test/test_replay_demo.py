@@ -89,8 +89,9 @@ def test_make_demo_replay_tells_the_story(tmp_path, capsys):
         return {to for t, _f, to in ch if a <= t < b}
 
     # the turn at speed on the slope: CAUTION at 18 deg of margin; with 13 deg left and the yaw rate
-    # still rising, the predicted point of no return raises WARNING and DANGER (held 1 s); then back
-    assert levels_between(22, 30) == {'CAUTION', 'WARNING', 'DANGER', 'OK'}
+    # still rising, the predicted point of no return raises WARNING (a forecast never raises
+    # DANGER: the driver may still ease the turn); then back
+    assert levels_between(22, 30) == {'CAUTION', 'WARNING', 'OK'}
     assert [c for c in ch if c[0] < 30][-1][2] == 'OK'
     assert levels_between(30, 40) == set()                       # the bump: no warning
     assert 'WARNING' in levels_between(40, 47)                   # the near tip warns ...

@@ -118,3 +118,23 @@ def test_speed_advice_in_turn_keeps_reserve(tractor):
     v = f.recommended_max_speed
     assert v < ra.advice.max_speed
     assert effective_tilt(math.radians(25), v, 1.5)[0] == pytest.approx(allowed, abs=1e-6)
+
+
+def test_a_predicted_point_of_no_return_raises_warning_never_danger():
+    """The forecast meets the CAUTION and WARNING times; DANGER needs the present state."""
+    from rollover_monitor.risk.levels import raw_level
+    th = Thresholds()
+    wide = dict(margin_deg=30.0, ttr_s=math.inf, energy_margin=1e4, rops_ratio=0.1)
+    assert raw_level(th, **wide, pnr_s=math.inf) == Level.OK
+    assert raw_level(th, **wide, pnr_s=th.caution_ttr_s - 0.1) == Level.CAUTION
+    assert raw_level(th, **wide, pnr_s=th.warning_ttr_s - 0.1) == Level.WARNING
+    assert raw_level(th, **wide, pnr_s=0.0) == Level.WARNING
+    assert raw_level(th, **{**wide, 'ttr_s': 0.5}, pnr_s=0.0) == Level.DANGER
+
+
+def test_peek_tells_the_level_without_changing_it():
+    lm = LevelMachine(Thresholds(min_hold_s=1.0))
+    lm.update(0, 30.0, math.inf, 1e4, 0.1, False)
+    assert lm.peek(10_000_000, 5.0, math.inf, 1e4, 0.1) == Level.WARNING
+    assert lm.level == Level.OK and lm.transitions == 0
+    assert lm.update(10_000_000, 5.0, math.inf, 1e4, 0.1, False) == Level.WARNING

@@ -13,9 +13,10 @@ not chosen: its sigma-point cost is ~7x the linear filter's (facts.md: p50 124 �
 milli-radians), and the EKF's analytic Jacobians are cheap and deterministic.  Gating is done
 here *before* filterpy's update (filterpy applies every measurement it is given): the
 normalised innovation squared (NIS) ``yᵀ S⁻¹ y`` is compared with the chi-square quantile
-``gate_probability`` for the measurement dimension.  Measured on this machine (one core,
-200 Hz IMU + 20 Hz CAN speed, 60 s turn): ``update_imu`` (predict + gated 6-dim update)
-p50 ≈ 110 µs, p99 ≈ 225 µs; ``update_scalar`` p50 ≈ 75 µs, p99 ≈ 160 µs.
+``gate_probability`` for the measurement dimension.  The matrix algebra of predict, gate and
+update (filterpy's equations) runs in the compiled kernel ``estimation/kernel.py``;
+``reference_update = True`` runs filterpy's own predict and update instead (the reference the
+kernel is tested against).  Cost per update: ``bench/bench_monitor.py``.
 
 State (base frame, REP-103; index constants ``I_*``)
 ----------------------------------------------------
@@ -122,6 +123,7 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from scipy.stats import chi2
 
+from rollover_monitor.estimation import kernel
 from rollover_monitor.estimation.config import FilterConfig
 from rollover_monitor.estimation.samples import NOT_PROVIDED, QUANTITIES, ImuSample, ScalarMeasurement
 
@@ -153,7 +155,6 @@ _RECOVERY_STATES = {
     'can_speed': (I_V, I_S),
 }
 _MIN_COS_PITCH = 1e-3
-_EYE = np.eye(N_STATES)
 
 
 @dataclass(frozen=True)
@@ -292,6 +293,7 @@ class RollFilter:
         self._cfg = config if config is not None else FilterConfig()
         cfg = self._cfg
         self._rot = cfg.rotation()
+        self._rot_identity = bool(np.array_equal(self._rot, np.eye(3)))
         self._g = float(cfg.gravity)
         p = cfg.gate_probability
         self._gate_nis = {dim: (math.inf if p >= 1.0 else float(chi2.ppf(p, dim)))
@@ -316,8 +318,10 @@ class RollFilter:
         self.counters = _new_counters()
         self._q_cache: dict = {}
         self._innov: dict = {}
-        #: True: every update through filterpy's ExtendedKalmanFilter.update (the reference)
+        #: True: every predict and update through filterpy's ExtendedKalmanFilter with numpy (the
+        #: reference formulation); False: the same equations in the compiled kernel (kernel.py)
         self.reference_update = False
+        kernel.warm_up()                   # load or compile the kernel now, not on the first sample
         self._ekf = _RollEKF()
         self._last_speed: Optional[tuple[int, float, float]] = None
         self._clear()
@@ -350,8 +354,7 @@ class RollFilter:
                 gyro_bias=np.full(3, nan), roll_std=nan, roll_rate_std=nan, pitch_std=nan,
                 speed_std=nan)
         x = self._ekf.x[:, 0].tolist()     # plain floats: no numpy scalar per field
-        P = self._ekf.P
-        d = {i: float(P[i, i]) for i in (I_ROLL, I_P, I_PITCH, I_V)}
+        d = self._ekf.P.diagonal().tolist()
         roll, pitch = x[I_ROLL], x[I_PITCH]
         cp = math.cos(pitch)
         cp = math.copysign(max(abs(cp), _MIN_COS_PITCH), cp)
@@ -452,7 +455,11 @@ class RollFilter:
             r_accel = self._adapt_accel_noise(z_a - hx_a, H_a, r_accel, dt_ns * 1e-9) if use_a else r_accel
             a_ok, a_nis, a_note = (self._gate('accel', z_a - hx_a, H_a, r_accel) if use_a
                                    else (False, 0.0, ''))
-            if g_ok and a_ok:              # one joint update == the two sequential ones
+            if g_ok and a_ok and not self.reference_update:     # one joint update (kernel)
+                ekf = self._ekf
+                ekf.x, ekf.P = kernel.stacked_update(ekf.x, ekf.P, H_g, r_gyro, z_g - hx_g,
+                                                     H_a, r_accel, z_a - hx_a)
+            elif g_ok and a_ok:            # one joint update == the two sequential ones
                 R6 = np.zeros((6, 6))
                 R6[:3, :3] = r_gyro
                 R6[3:, 3:] = r_accel
@@ -565,6 +572,11 @@ class RollFilter:
         if cov_g is NOT_PROVIDED and cov_a is NOT_PROVIDED:
             return 'neither angular velocity nor linear acceleration provided (covariance[0] = -1)'
         rot = self._rot
+        if self._rot_identity:             # the usual mount: no rotation to apply
+            r_gyro = None if cov_g is NOT_PROVIDED else (self._r_gyro_default if cov_g is None else cov_g)
+            r_accel = None if cov_a is NOT_PROVIDED else (
+                self._r_accel_default if cov_a is None else cov_a + self._accel_model_var)
+            return int(stamp), gyro, accel, r_gyro, r_accel
         if cov_g is NOT_PROVIDED:
             r_gyro = None
         else:
@@ -681,6 +693,8 @@ class RollFilter:
 
     def _healthy(self) -> bool:
         # one sum each: finite exactly when every element is (an inf or NaN carries through)
+        if not self.reference_update:
+            return kernel.all_finite(self._ekf.x, self._ekf.P)
         return math.isfinite(float(self._ekf.x.sum()) + float(self._ekf.P.sum()))
 
     def _predict(self, dt_total: float) -> None:
@@ -731,6 +745,10 @@ class RollFilter:
                 self._q_cache.clear()
             self._q_cache[dt] = Q
 
+        if not self.reference_update:
+            ekf.x = xn
+            ekf.P = kernel.predict_covariance(ekf.P, F, Q, _VAR_CAP)
+            return
         ekf.next_x = xn
         ekf.F = F
         ekf.Q = Q
@@ -812,7 +830,9 @@ class RollFilter:
         self._accel_y1 += alpha * (y1 - self._accel_y1)
         self._accel_y2 += alpha * (y1 * y1 - self._accel_y2)
         var = self._accel_y2 - self._accel_y1 ** 2
-        explained = np.diag(H @ self._ekf.P @ H.T) + np.diag(R)
+        P = self._ekf.P
+        hph = np.diag(H @ P @ H.T) if self.reference_update else kernel.projected_variance(P, H)
+        explained = hph + R.diagonal()
         extra = np.maximum(var - explained, 0.0)
         return R + np.diag(extra)
 
@@ -859,11 +879,14 @@ class RollFilter:
               R: np.ndarray, states: Optional[tuple] = None) -> tuple[bool, float, str]:
         """NIS gate of innovation ``y``; returns (fuse it, nis, note).  Counts rejections.
         P·Hᵀ, S and S⁻¹ are kept (``self._innov[name]``) for the update that follows."""
-        PHT = self._ekf.P @ H.T
-        S = H @ PHT + R
-        S_inv = np.linalg.inv(S)
+        if self.reference_update:
+            PHT = self._ekf.P @ H.T
+            S = H @ PHT + R
+            S_inv = np.linalg.inv(S)
+            nis = float((y.T @ S_inv @ y)[0, 0])
+        else:
+            PHT, S, S_inv, nis = kernel.innovation(self._ekf.P, H, R, y)
         self._innov[name] = (PHT, S, S_inv)
-        nis = float((y.T @ S_inv @ y)[0, 0])
         if not math.isfinite(nis):
             raise FloatingPointError(f'{name}: NIS not finite')
         self._nis_sum[name] += nis
@@ -905,10 +928,7 @@ class RollFilter:
             ekf.update(z, HJacobian=lambda _x: H, Hx=lambda _x: hx, R=R)
             return
         PHT, _S, S_inv = innov
-        K = PHT @ S_inv
-        ekf.x = ekf.x + K @ (z - hx)
-        I_KH = _EYE - K @ H
-        ekf.P = I_KH @ ekf.P @ I_KH.T + K @ R @ K.T
+        ekf.x, ekf.P = kernel.joseph_update(ekf.x, ekf.P, PHT, S_inv, H, R, z - hx)
 
     def _inflate_to_admit(self, states: tuple, y: np.ndarray, H: np.ndarray, R: np.ndarray,
                           threshold: float, S: np.ndarray) -> None:

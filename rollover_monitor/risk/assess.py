@@ -10,6 +10,7 @@ from rollover_monitor.risk import heading_tilt
 from rollover_monitor.risk.confirm import Confirm, WarningSettings
 from rollover_monitor.risk.levels import Level, LevelMachine, Thresholds
 from rollover_monitor.risk.predict import PredictionSettings, Predictor, TipAxis
+from rollover_monitor.risk.prediction_schedule import PredictionSchedule
 from rollover_monitor.risk.rops_table import RopsEnergyTable
 from rollover_monitor.physics.axis3d import SIDES, planar_section
 from rollover_monitor.risk.stability import G, TipGeometry, TipGeometry3D, effective_tilt
@@ -53,7 +54,7 @@ class RiskAssessor:
 
     def __init__(self, tractor, thresholds: Thresholds | None = None, advice: SpeedAdvice | None = None,
                  model: RolloverModel | None = None, prediction: PredictionSettings | None = None,
-                 warning: WarningSettings | None = None):
+                 warning: WarningSettings | None = None, prediction_rate_hz: float = 50.0):
         self.tractor = tractor
         self.geo = TipGeometry(tractor)
         self.model = model or RolloverModel.preset(tractor, 'mixed')
@@ -71,13 +72,14 @@ class RiskAssessor:
         self.levels = LevelMachine(thresholds or Thresholds())
         self.advice = advice or SpeedAdvice()
         self.predictor = Predictor(TipAxis.from_tractor(tractor), prediction)
+        self.schedule = PredictionSchedule(self.predictor, int(round(1e9 / prediction_rate_hz)))
         self.confirm = Confirm(warning)
 
     @classmethod
     def from_settings(cls, tractor, settings) -> 'RiskAssessor':
         """The assessor of a monitor with these settings (``MonitorSettings``)."""
         return cls(tractor, settings.thresholds, settings.advice, prediction=settings.prediction,
-                   warning=settings.warning)
+                   warning=settings.warning, prediction_rate_hz=settings.output_rate_hz)
 
     def assess(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
                fault: bool = False, fault_reason: str = '', pitch: float = 0.0, pitch_rate: float = 0.0,
@@ -86,9 +88,11 @@ class RiskAssessor:
         pitch, speed, yaw rate and longitudinal acceleration give the heading-driven tilt rate.
         The rates that feed the energy, time-to-rollover and prediction rules are the tilt trend
         over a window, an uncertain roll (``roll_std``) is judged nearer upright, and a predicted
-        PNR counts once it persists (``risk/confirm.py``)."""
+        PNR counts once it persists (``risk/confirm.py``). The look-ahead runs on a grid of stamps
+        and on every step whose level would change (``risk/prediction_schedule.py``)."""
         if fault:
             level = self.levels.update(stamp_ns, math.nan, math.nan, math.nan, math.nan, True)
+            self.schedule.reset()                 # the first step with figures looks ahead afresh
             stop = self.advice.stop_on_fault
             return RiskFigures(stamp_ns, '', math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, False,
                                level, 0.0 if stop else self.advice.warning_speed, stop, [fault_reason or 'sensor fault'])
@@ -118,12 +122,17 @@ class RiskAssessor:
         tilt_rate = sign * heading_tilt.tilt_rate(roll, pitch, speed, yaw_rate, long_accel)
         e_rops, continuous = table.lookup(slope, max(kinetic - barrier, 0.0))
         ratio = e_rops / self.rating
-        pred = self.predictor.update(stamp_ns, roll, roll_rate, speed, yaw_rate, pitch)
+        margin_deg = math.degrees(margin)
+        pred = self.schedule.get(stamp_ns, roll, roll_rate, speed, yaw_rate, pitch)
+        if self.schedule.held:
+            held = self.confirm.peek_time_to_pnr(stamp_ns, pred.time_to_pnr_s)
+            if self.levels.peek(stamp_ns, margin_deg, ttr, energy_margin, ratio, held) != self.levels.level:
+                pred = self.schedule.get(stamp_ns, roll, roll_rate, speed, yaw_rate, pitch, fresh=True)
         ttp = self.confirm.time_to_pnr(stamp_ns, pred.time_to_pnr_s)
-        # The predicted time to the point of no return meets the time-to-rollover thresholds.
-        level = self.levels.update(stamp_ns, math.degrees(margin), min(ttr, ttp), energy_margin,
-                                   ratio, False)
-        reasons = self._reasons(math.degrees(margin), ttr, energy_margin, ratio)
+        # The predicted time to the point of no return meets the time-to-rollover thresholds of
+        # CAUTION and WARNING (never DANGER: levels.raw_level).
+        level = self.levels.update(stamp_ns, margin_deg, ttr, energy_margin, ratio, False, pnr_s=ttp)
+        reasons = self._reasons(margin_deg, ttr, energy_margin, ratio)
         if ttp <= self.levels.th.caution_ttr_s:
             reasons.append(f'point of no return in {ttp:.2f} s '
                            f'(slow to {pred.safe_speed_factor:.0%} of the speed to avoid it)')

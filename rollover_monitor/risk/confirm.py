@@ -86,6 +86,21 @@ class WindowMax:
         return q[0][1]
 
 
+    def peek(self, stamp_ns: int, value: float) -> float:
+        """What ``update`` would return for this value, without changing the window."""
+        q = self._q
+        if self._start is None or (q and stamp_ns < q[-1][0]):
+            start, held = stamp_ns, []
+        else:
+            cut = stamp_ns - self.window_ns
+            start, held = self._start, [v for t, v in q if t >= cut]
+        if self.window_ns <= 0:
+            return value
+        if stamp_ns - start < self.window_ns:
+            return math.inf
+        return max(held + [value])
+
+
 class Confirm:
     """The confidence rules of one monitor (state: the windows)."""
 
@@ -111,3 +126,7 @@ class Confirm:
     def time_to_pnr(self, stamp_ns: int, ttp: float) -> float:
         """The predicted time to the PNR that the levels see: the longest over the window."""
         return self.pnr.update(stamp_ns, ttp)
+
+    def peek_time_to_pnr(self, stamp_ns: int, ttp: float) -> float:
+        """What ``time_to_pnr`` would return, without recording the value."""
+        return self.pnr.peek(stamp_ns, ttp)

@@ -7,6 +7,8 @@ the current level has been held for `min_hold` seconds, so it does not flicker.
 """
 from __future__ import annotations
 
+import copy
+import math
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -45,15 +47,22 @@ class Thresholds:
 
 
 def raw_level(th: Thresholds, margin_deg: float, ttr_s: float, energy_margin: float, rops_ratio: float,
-              margin_bonus: float = 0.0, ttr_bonus: float = 0.0) -> Level:
-    """The level the figures call for; the bonuses shift the thresholds (hysteresis when falling)."""
+              margin_bonus: float = 0.0, ttr_bonus: float = 0.0, pnr_s: float = math.inf) -> Level:
+    """The level the figures call for; the bonuses shift the thresholds (hysteresis when falling).
+
+    ``pnr_s``, the predicted time to the point of no return, meets the time-to-rollover
+    thresholds of CAUTION and WARNING but never raises DANGER: it is a forecast under the
+    current commands (the driver may still ease the turn), while DANGER (a robot's stop) is
+    for what the present state shows (margin, time to rollover, energy over the barrier)."""
     m = margin_deg - margin_bonus
     t = ttr_s - ttr_bonus
+    p = pnr_s - ttr_bonus
     if m <= th.danger_margin_deg or t <= th.danger_ttr_s or energy_margin <= 0:
         return Level.DANGER
-    if m <= th.warning_margin_deg or t <= th.warning_ttr_s:
+    if m <= th.warning_margin_deg or t <= th.warning_ttr_s or p <= th.warning_ttr_s:
         return Level.WARNING
-    if m <= th.caution_margin_deg or t <= th.caution_ttr_s or rops_ratio > th.caution_rops_ratio:
+    if m <= th.caution_margin_deg or t <= th.caution_ttr_s or p <= th.caution_ttr_s \
+            or rops_ratio > th.caution_rops_ratio:
         return Level.CAUTION
     return Level.OK
 
@@ -77,8 +86,13 @@ class LevelMachine:
         self.transitions = 0
         self._risk: Level | None = None      # risk level before a fault (None: none judged yet)
 
+    def peek(self, stamp_ns: int, margin_deg: float, ttr_s: float, energy_margin: float,
+             rops_ratio: float, pnr_s: float = math.inf) -> Level:
+        """The level ``update`` would publish for these figures, without changing any state."""
+        return copy.copy(self).update(stamp_ns, margin_deg, ttr_s, energy_margin, rops_ratio, False, pnr_s)
+
     def update(self, stamp_ns: int, margin_deg: float, ttr_s: float, energy_margin: float,
-               rops_ratio: float, fault: bool) -> Level:
+               rops_ratio: float, fault: bool, pnr_s: float = math.inf) -> Level:
         if self.since_ns is not None and stamp_ns < self.since_ns:
             self.since_ns = stamp_ns
         if fault:
@@ -86,7 +100,7 @@ class LevelMachine:
                 self._risk = self.level
             self._set(Level.SENSOR_FAULT, stamp_ns)
             return self.level
-        target = raw_level(self.th, margin_deg, ttr_s, energy_margin, rops_ratio)
+        target = raw_level(self.th, margin_deg, ttr_s, energy_margin, rops_ratio, pnr_s=pnr_s)
         if self.since_ns is None:
             self._set(target, stamp_ns)
             return self.level
@@ -105,7 +119,7 @@ class LevelMachine:
             # Fall only as far as the figures allow with the hysteresis band applied.
             relaxed = raw_level(self.th, margin_deg, ttr_s, energy_margin,
                                 rops_ratio, margin_bonus=self.th.margin_hysteresis_deg,
-                                ttr_bonus=self.th.ttr_hysteresis_s)
+                                ttr_bonus=self.th.ttr_hysteresis_s, pnr_s=pnr_s)
             if relaxed < self.level:
                 self._set(relaxed, stamp_ns)
         return self.level
