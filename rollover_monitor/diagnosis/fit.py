@@ -33,6 +33,8 @@ FLOOR_REL = 0.03       # of |w|
 FLOOR_TIME = 0.003     # s: timing tolerance of a soft contact against the rigid model
 STILL_FLOOR = 1e-4     # rad/s: the held machine does not move
 TIMING_TOL = 0.003     # s, added to the sample period for the impact-time residuals
+LANDING_TOL = 0.015    # s, and LANDING_REL of the time since E: the landing after E (contact details matter)
+LANDING_REL = 0.1
 TILT_TOL = np.radians(0.3)   # rad: mount alignment and contact-geometry tolerance of the still tilt
 MAX_NFEV = 100
 GRID_POINTS = 12
@@ -99,6 +101,15 @@ class Problem:
             src = next((i[3] for i in events.impacts if i[0] == tt), None)
             if tt is not None and src == 'acc':
                 self.timing.append((label, tt, sig_t))
+        # the landing after E: how the tractor left the ROPS (thrown up by a springing ROPS, skipping
+        # along the slope, or pivoting on) decides when it comes down again
+        self.t_landing = None
+        if events.t_e is not None:
+            nxt = next((i for i in events.impacts if i[0] > events.t_e and i[3] == 'acc'), None)
+            if nxt is not None:
+                self.t_landing = nxt[0]
+                self.timing.append(('L', nxt[0], float(np.hypot(sig_t, LANDING_TOL
+                                                                 + LANDING_REL * (nxt[0] - events.t_e)))))
         ay = events.acc_sigma[1]
         self.sigma_tilt = float(np.hypot(ay / 9.81 / np.sqrt(max(events.n_still, 1)), TILT_TOL))
         self._cache = OrderedDict()
@@ -115,7 +126,7 @@ class Problem:
         key = tuple(round(values.get(k, np.nan), 12) if k in values else None for k in PHYSICS_KEYS)
         hit = self._cache.get(key)
         if hit is None:
-            span = self.t1 - values['t_release_abs'] + 0.2
+            span = max(self.t1, (self.t_landing or 0.0) + 0.1) - values['t_release_abs'] + 0.2
             hit = run_physics(self.tractor, self.slope_deg, values, max(span, 0.5))
             self._cache[key] = hit
             if len(self._cache) > 48:
@@ -135,7 +146,7 @@ class Problem:
         tr = []
         dur = values.get('ground_absorption.duration_s', 0.0)
         for label, tt, sig in self.timing:
-            tm = phys.t_c if label == 'C' else phys.t_e
+            tm = {'C': phys.t_c, 'E': phys.t_e, 'L': phys.t_next}[label]
             if tm is None:
                 tr.append(5.0)        # the model has no such impact: a large, bounded miss
                 continue

@@ -15,10 +15,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from rollover_monitor.physics.impacts import ElasticTyreImpact, HardImpact, RestitutionImpact
+from rollover_monitor.physics.impacts import HardImpact, RestitutionImpact
 from rollover_monitor.physics.model import RolloverModel
-from rollover_monitor.physics.upset import simulate_upset
+from rollover_monitor.physics.upset import TyreSidewall, simulate_upset
 
+LANDING_DV = 0.15   # m/s: a contact after E changing the cm velocity by less is no landing an accelerometer shows
 SIM_DT = 0.004      # s, output step of simulate(); impacts are located exactly whatever the step
 FINE_DT = 0.0005    # s, grid of the smoothed prediction
 
@@ -35,6 +36,7 @@ class Physics:
     omega: np.ndarray
     t_c: float | None
     t_e: float | None
+    t_next: float | None         # the first landing after E (the next contact that the accelerometer shows)
     e_rops: float
     tyre_loss: float
     events: list
@@ -48,13 +50,10 @@ def tractor_of(tractor, values):
     dh = values.get('cm_height.delta_m', 0.0)
     fi = values.get('roll_inertia.factor', 1.0)
     fm = values.get('mass.factor', 1.0)
-    bulge = values.get('tyre_elasticity.bulge_m', 0.0)
-    if dh == 0.0 and fi == 1.0 and fm == 1.0 and bulge == 0.0:
+    if dh == 0.0 and fi == 1.0 and fm == 1.0:
         return tractor
     cm = np.array([tractor.cm[0], tractor.cm[1] + dh])
-    # the deflected sidewall touches the slope outside the wheel face (Table 6.1 x points inward)
-    p2 = np.array([tractor.upper_wheel_edge[0] - bulge, tractor.upper_wheel_edge[1]])
-    return replace(tractor, cm=cm, cm_height=tractor.cm_height + dh, upper_wheel_edge=p2,
+    return replace(tractor, cm=cm, cm_height=tractor.cm_height + dh,
                    roll_inertia_cm=tractor.roll_inertia_cm * fi, mass=tractor.mass * fm)
 
 
@@ -62,10 +61,14 @@ def model_of(tractor, values) -> RolloverModel:
     """The planar model with the candidate laws (base: plastic, sticking impacts = eq. 2.10)."""
     tr = tractor_of(tractor, values)
     ke = values.get('tyre_elasticity.ke', 0.0)
-    wheel = ElasticTyreImpact(ke=ke) if ke > 0 else HardImpact()
+    bulge = values.get('tyre_elasticity.bulge_m', 0.0)
+    sidewall = None
+    if ke > 0 or bulge > 0:
+        # the elastic tyre: a sidewall contact under the cm that bounces the tractor off (restitution ke)
+        sidewall = TyreSidewall(bulge, RestitutionImpact(restitution=ke, loss_name='tyres', name='tyre_sidewall'))
     rops = RestitutionImpact(restitution=values.get('rops_springback.restitution', 0.0),
                              mu=values.get('rops_sliding.mu'), loss_name='rops', convex=True, name='rops')
-    return RolloverModel(tr, wheel, rops)
+    return RolloverModel(tr, HardImpact(), rops, sidewall=sidewall)
 
 
 def run_physics(tractor, slope_deg, values, t_span) -> Physics:
@@ -76,9 +79,11 @@ def run_physics(tractor, slope_deg, values, t_span) -> Physics:
     phi0 = float(tr.static_tip_angle) + float(np.exp(values['ln_delta']))
     omega0 = float(values.get('initial_velocity.omega0', values.get('release_rate', 0.0)))
     run = simulate_upset(model, slope, phi0, omega0, t_end=t_span, dt=SIM_DT)
-    c = run.first('P2')
+    c = run.wheel_impact
     e = run.first('P3')
+    nxt = next((i for i in run.impacts if e and i['t'] > e['t'] and i['dv_cm'] > LANDING_DV), None)
     return Physics(t=run.t, omega=run.omega, t_c=c['t'] if c else None, t_e=e['t'] if e else None,
+                   t_next=nxt['t'] if nxt else None,
                    e_rops=float(run.e_rops), tyre_loss=float(run.tyre_loss), events=run.impacts,
                    outcome='', model=model, slope=slope, phi0=phi0)
 

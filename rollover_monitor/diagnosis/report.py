@@ -6,6 +6,7 @@ import numpy as np
 from rollover_monitor.diagnosis.candidates import BY_NAME
 from rollover_monitor.diagnosis.events import IMPACT_HALF_WIDTH_S
 from rollover_monitor.diagnosis.motion import kinetic_energy, roll_angle
+from rollover_monitor.diagnosis.prediction import PHYSICS_KEYS
 from rollover_monitor.diagnosis.fit import FLOOR_ABS, FLOOR_REL, FLOOR_TIME, TILT_TOL, TIMING_TOL
 from rollover_monitor.diagnosis.selection import DELTA_BIC, MAX_CORRELATION, Z_MIN
 
@@ -51,7 +52,7 @@ def impact_table(problem, base_phys, fit_phys, base_fit, best_fit):
                         'energy_step_J': _r(kinetic_energy(wb, inertia[k]) - kinetic_energy(wa, inertia[k + 1])
                                             if wa is not None and wb is not None else None, 1)}}
         for tag, phys, f in (('base', base_phys, base_fit), ('fitted', fit_phys, best_fit)):
-            ev = next((e for e in phys.events if e['point'] == ('P2' if label == 'C' else 'P3')), None)
+            ev = next((e for e in phys.events if e['point'] in (('P2', 'SW') if label == 'C' else ('P3',))), None)
             if ev is None:
                 row[tag] = None
                 continue
@@ -99,6 +100,32 @@ def effect_entries(problem, fit_result, names, base_fit, fits, fit_phys):
     return out
 
 
+def rops_energy_uncertainty(problem, fit_result):
+    """Standard error (J) of the fitted model's ROPS energy: its gradient over the fitted physics
+    parameters (central differences) through their covariance (correlations included)."""
+    from rollover_monitor.diagnosis.fit import param_specs
+    specs = dict(param_specs(fit_result.names))
+    keys = [k for k in fit_result.keys if k in PHYSICS_KEYS]
+    if not keys:
+        return 0.0
+    idx = [fit_result.keys.index(k) for k in keys]
+    sd = np.array([fit_result.uncertainties.get(k, np.nan) for k in keys])
+    if not np.all(np.isfinite(sd)):
+        return None
+    grad = []
+    for k, s_k in zip(keys, sd):
+        p = specs[k]
+        h = max(min(0.25 * s_k, 0.1 * p.scale), 1e-4 * p.scale)
+        up, lo = dict(fit_result.values), dict(fit_result.values)
+        up[k] = min(fit_result.values[k] + h, p.upper)
+        lo[k] = max(fit_result.values[k] - h, p.lower)
+        grad.append((problem.physics(up).e_rops - problem.physics(lo).e_rops) / max(up[k] - lo[k], 1e-12))
+    grad = np.array(grad)
+    cov = fit_result.correlation[np.ix_(idx, idx)] * np.outer(sd, sd)
+    cov = np.where(np.isfinite(cov), cov, 0.0)
+    return float(np.sqrt(max(grad @ cov @ grad, 0.0)))
+
+
 def _fmt_value(name, values, unc):
     parts = []
     for k, v in values.items():
@@ -110,7 +137,7 @@ def _fmt_value(name, values, unc):
     return s
 
 
-def sentence(verdict, effects, ambiguous, e_base, e_fit, chi_before, chi_after, e_alt=()):
+def sentence(verdict, effects, ambiguous, e_base, e_fit, chi_before, chi_after, e_alt=(), e_sd=None):
     if verdict != 'mismatch':
         s = (f'The inelastic base model matches the recording within the sensor noise and the stated '
              f'model tolerance: no significant mismatch; ROPS energy {e_base:.0f} J.')
@@ -127,7 +154,8 @@ def sentence(verdict, effects, ambiguous, e_base, e_fit, chi_before, chi_after, 
         lo, hi = min(e_fit, *e_alt), max(e_fit, *e_alt)
         s += f'; the ROPS energy goes from {e_base:.0f} J to {lo:.0f}-{hi:.0f} J depending on the explanation'
     else:
-        s += f'; the ROPS energy goes from {e_base:.0f} J to {e_fit:.0f} J'
+        pm = f' ± {e_sd:.0f}' if e_sd is not None and e_sd > 0 else ''
+        s += f'; the ROPS energy goes from {e_base:.0f} J to {e_fit:.0f}{pm} J'
     s += f'; the residual falls from {chi_before:.2f} to {chi_after:.2f} times the tolerance'
     if ambiguous:
         s += f' (not identifiable apart, not named: {", ".join(ambiguous)})'
@@ -147,7 +175,8 @@ def build(problem, base, fits, sel, base_phys, fit_phys, rec, tractor_file, slop
     e_base, e_fit = base_phys.e_rops, fit_phys.e_rops
     alt_models = [a for a in sel.alternatives if a in fits]
     e_alt = [problem.physics(fits[a].values).e_rops for a in alt_models]
-    text = sentence(verdict, effects, sel.ambiguous, e_base, e_fit, rms_before, rms_after, e_alt)
+    e_sd = rops_energy_uncertainty(problem, best) if sel.chosen else None
+    text = sentence(verdict, effects, sel.ambiguous, e_base, e_fit, rms_before, rms_after, e_alt, e_sd)
     ranking = sorted(fits, key=lambda n: fits[n].bic)
     doc = {
         'schema_version': SCHEMA_VERSION,
@@ -157,6 +186,7 @@ def build(problem, base, fits, sel, base_phys, fit_phys, rec, tractor_file, slop
         'ambiguous': sel.ambiguous,
         'sentence': text,
         'rops_energy_J': {'base': round(e_base, 1), 'fitted': round(e_fit, 1),
+                          'fitted_uncertainty': None if e_sd is None else round(e_sd, 1),
                           'alternatives': [{'model': list(a), 'e_rops': round(e, 1)} for a, e in zip(alt_models, e_alt)]},
         'tyre_loss_J': {'base': round(base_phys.tyre_loss, 1), 'fitted': round(fit_phys.tyre_loss, 1)},
         'residual': {

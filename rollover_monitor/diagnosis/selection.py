@@ -8,8 +8,9 @@ fit.py), k = all fitted parameters (nuisance included), N = residuals. Rules:
 2. a pair is chosen over the best single only when it lowers that single's BIC by DELTA_BIC too;
 3. another model within DELTA_BIC of the chosen one that names different effects makes
    those effects ambiguous: they are reported as such, not named;
-4. identifiability: two chosen parameters correlated beyond MAX_CORRELATION cannot be told
-   apart (both ambiguous);
+4. identifiability: two chosen parameters correlated beyond MAX_CORRELATION trade off against
+   each other; both effects are named only if each pays for itself with the other free (the
+   pair lowers the BIC of either single by DELTA_BIC: drop-one test), else both are ambiguous;
 5. relevance: a model takes part in rules 1-3 only if each of its effects differs from the
    base value by at least Z_MIN standard errors and by at least the effect's stated relevant
    size (candidates.py, e.g. 0.05 rad/s of release rate, 1 deg of slope): a statistically
@@ -75,6 +76,7 @@ def select(base, fits: dict) -> Selection:
     """fits: names tuple -> FitResult for every single and pair."""
     reasons = []
     valid = {}
+    all_fits = fits
     for n, f in fits.items():
         bad = irrelevant(f)
         if bad:
@@ -122,7 +124,11 @@ def select(base, fits: dict) -> Selection:
         alternatives.append(n)
         reasons.append(f'{" + ".join(n)} explains the recording almost as well '
                        f'(BIC {f.bic - fc.bic:+.1f})')
-    # rule 4: identifiability within the chosen model
+    # rule 4: identifiability within the chosen model. Strongly correlated parameters of two
+    # effects trade off against each other; both effects are still required only if each one
+    # pays for itself with the other free: the pair lowers the BIC of the single made of either
+    # effect by DELTA_BIC (drop-one test; the z of rule 5 already uses the correlated, marginal
+    # standard errors).
     keys = {e: _effect_keys(fc, e) for e in chosen}
     idx = {k: i for i, k in enumerate(fc.keys)}
     for a in chosen:
@@ -132,9 +138,18 @@ def select(base, fits: dict) -> Selection:
             for ka in keys[a]:
                 for kb in keys[b]:
                     r = fc.correlation[idx[ka], idx[kb]]
-                    if np.isfinite(r) and abs(r) > MAX_CORRELATION:
-                        reasons.append(f'{ka} and {kb} are correlated (r = {r:.2f}): not identifiable apart')
+                    if not (np.isfinite(r) and abs(r) > MAX_CORRELATION):
+                        continue
+                    drop = {e: all_fits[(e,)].bic - fc.bic if (e,) in all_fits else np.inf for e in (a, b)}
+                    weak = [e for e in (a, b) if drop[a if e == b else b] < DELTA_BIC]
+                    if weak:
+                        reasons.append(f'{ka} and {kb} are correlated (r = {r:.2f}) and dropping '
+                                       f'{" or ".join(weak)} costs less than {DELTA_BIC:g} in BIC: not identifiable apart')
                         ambiguous += [e for e in (a, b) if e not in ambiguous]
+                    else:
+                        reasons.append(f'{ka} and {kb} are correlated (r = {r:.2f}): their values trade off, but '
+                                       f'each effect is required (dropping {a} costs {drop[b]:.1f}, dropping {b} '
+                                       f'costs {drop[a]:.1f} in BIC)')
     # the motion depends on I_cm / m only: mass and roll inertia are never identifiable apart
     for e in INERTIA_PAIR:
         if e in chosen:

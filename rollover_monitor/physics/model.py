@@ -32,6 +32,7 @@ class RolloverModel:
     wheel_impact: object = field(default_factory=HardImpact)
     rops_impact: object = field(default_factory=hard_rops)
     effects: tuple = ()
+    sidewall: object = None      # physics.upset.TyreSidewall: an elastic tyre's fourth contact (simulate_upset only)
 
     @classmethod
     def preset(cls, tractor: Tractor, case: str = 'mixed') -> 'RolloverModel':

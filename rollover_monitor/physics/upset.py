@@ -10,7 +10,7 @@ swings back. `simulate_upset()` follows that: the body is always in one of two m
 * flight: cm ballistic, roll rate constant, ended by the first body point reaching the slope,
 
 and every contact goes through the impact law of that point (P1 and P2: the model's wheel
-law, P3: its ROPS law). A law that returns the post-impact cm velocity with `separates`
+law, P3: its ROPS law, the tyre sidewall SW of `model.sidewall`, if any: its own law). A law that returns the post-impact cm velocity with `separates`
 (e.g. `RestitutionImpact` with restitution > 0) starts a flight; otherwise the body pivots
 about the new contact with the law's roll rate, as in the chain model. Without bounces the
 run equals `simulate()` (same laws, same events, same energies).
@@ -32,6 +32,32 @@ _FALL_CACHE = {}   # first pivot phase (release -> first contact) by its inputs
 SEPARATION_SPEED = 1e-3    # m/s: a contact point leaving faster than this has bounced
 
 
+@dataclass(frozen=True)
+class TyreSidewall:
+    """An elastic tyre: the sidewall bulges `bulge` (m) out of the wheel face at the foot of the cm.
+
+    A fourth contact point (SW) for `simulate_upset()`: it reaches the slope before the wheel
+    face does, and its push runs along the ground normal close to the cm, so it changes the cm's
+    normal velocity and leaves the roll rate almost alone. With `impact` a restitution law
+    (`RestitutionImpact(e, loss_name='tyres')`) the tyre returns the normal approach speed of the
+    sidewall times e and the tractor bounces off and flies, its roll rate kept, until the next
+    point lands (the ROPS, or the stiff wheel edge P2). e = 0 is a hard bulge: the tractor pivots
+    over the sidewall onto P2.
+    """
+
+    bulge: float
+    impact: object
+    name: str = 'tyre_sidewall'
+
+    def point(self, tractor):
+        """Table 6.1 point of the sidewall contact: the foot of the cm on the face P1-P2, pushed out."""
+        p1 = np.asarray(tractor.lower_wheel_edge, float)
+        p2 = np.asarray(tractor.upper_wheel_edge, float)
+        u = (p2 - p1) / np.hypot(*(p2 - p1))
+        foot = p1 + u * float((np.asarray(tractor.cm, float) - p1) @ u)
+        return foot + self.bulge * np.array([-u[1], u[0]])
+
+
 @dataclass
 class UpsetRun:
     """Samples of one upset and its impacts. Angles rad, rates rad/s, energies J."""
@@ -39,13 +65,18 @@ class UpsetRun:
     t: np.ndarray
     phi: np.ndarray
     omega: np.ndarray
-    mode: np.ndarray                 # 'P1', 'P2', 'P3' (pivot) or 'flight' or 'rest' per sample
+    mode: np.ndarray                 # 'P1', 'P2', 'P3', 'SW' (pivot) or 'flight' or 'rest' per sample
     impacts: list = field(default_factory=list)   # dicts: t, point, ke_before, ke_after, losses, separates
     e_rops: float = 0.0              # ROPS energy of the first ROPS impact (E)
-    tyre_loss: float = 0.0           # energy lost at the first wheel-face impact (C)
+    tyre_loss: float = 0.0           # energy lost at the wheel contacts from C until the ROPS touches
 
     def first(self, point):
         return next((i for i in self.impacts if i['point'] == point), None)
+
+    @property
+    def wheel_impact(self):
+        """The first wheel-face contact C: the upper wheel edge P2 or the tyre sidewall SW."""
+        return next((i for i in self.impacts if i['point'] in ('P2', 'SW')), None)
 
 
 def simulate_upset(model, slope: float, phi0: float, omega0: float = 0.0, t_end: float = 3.0,
@@ -53,12 +84,19 @@ def simulate_upset(model, slope: float, phi0: float, omega0: float = 0.0, t_end:
     """Simulate from rotation about P1 at roll angle phi0 (rad) with roll rate omega0 until t_end."""
     tr = model.tractor
     pts = [np.asarray(p, float) for p in tr.contact_points]
+    laws = [model.wheel_impact, model.wheel_impact, model.rops_impact]
+    names = ['P1', 'P2', 'P3']
+    sidewall = getattr(model, 'sidewall', None)
+    if sidewall is not None:
+        pts.append(np.asarray(sidewall.point(tr), float))
+        laws.append(sidewall.impact)
+        names.append('SW')
+    npt = len(pts)
     cm_b = np.asarray(tr.cm, float)
     m, ic = tr.mass, tr.roll_inertia_cm
     n = np.array(ground_normal(slope), float)
     tg = np.array(downhill(slope), float)
     gvec = np.array([0.0, -G])
-    laws = [model.wheel_impact, model.wheel_impact, model.rops_impact]
 
     def world(point_b, c, phi):
         d = rotate(point_b - cm_b, phi)
@@ -97,7 +135,7 @@ def simulate_upset(model, slope: float, phi0: float, omega0: float = 0.0, t_end:
                 ax, _ = rotate(arm_b, y[0])
                 return [y[1], -m * G * ax / ik]
             evs = []
-            others = [j for j in range(3) if j != k]
+            others = [j for j in range(npt) if j != k]
             for j in others:
                 rel = pts[j] - pts[k]
 
@@ -123,7 +161,7 @@ def simulate_upset(model, slope: float, phi0: float, omega0: float = 0.0, t_end:
             grid = grid[grid > t0]
             ys = sol.sol(grid) if len(grid) else np.zeros((2, 0))
             record([t0] + list(grid) + [t1], [phi] + list(ys[0]) + [float(sol.y[0, -1])],
-                   [omega] + list(ys[1]) + [float(sol.y[1, -1])], f'P{k + 1}')
+                   [omega] + list(ys[1]) + [float(sol.y[1, -1])], names[k])
             phi, omega, t0 = float(sol.y[0, -1]), float(sol.y[1, -1]), t1
             if sol.status != 1:
                 break
@@ -165,7 +203,7 @@ def simulate_upset(model, slope: float, phi0: float, omega0: float = 0.0, t_end:
                 return slide_forces(y)[0]
             lift.terminal, lift.direction = True, -1
             evs = [stick, lift]
-            others = [j for j in range(3) if j != k]
+            others = [j for j in range(npt) if j != k]
             for j in others:
                 rel = pts[j] - pts[k]
 
@@ -217,7 +255,7 @@ def simulate_upset(model, slope: float, phi0: float, omega0: float = 0.0, t_end:
             hs = np.stack([(cs[:, 0] + rotate(p - cm_b, phis)[0]) * n[0]
                            + (cs[:, 1] + rotate(p - cm_b, phis)[1]) * n[1] for p in pts], axis=1)
             below = hs < 0
-            first = [int(np.argmax(below[:, j])) if below[:, j].any() else None for j in range(3)]
+            first = [int(np.argmax(below[:, j])) if below[:, j].any() else None for j in range(npt)]
             cand = [(taus[i], j) for j, i in enumerate(first) if i is not None]
             if not cand:
                 record(list(t0 + taus[::4]), list(phis[::4]), [omega] * len(taus[::4]), 'flight')
@@ -240,6 +278,7 @@ def simulate_upset(model, slope: float, phi0: float, omega0: float = 0.0, t_end:
                                   tangent=tuple(tg), velocity=tuple(v))
         # impact at body point `hit`
         ke_before = float(ctx.kinetic_energy)
+        v_before = np.array(ctx.cm_velocity, float)
         out = laws[hit].apply(ctx)
         omega = float(out.omega)
         arm_new = np.array(ctx.arm_new)
@@ -273,20 +312,26 @@ def simulate_upset(model, slope: float, phi0: float, omega0: float = 0.0, t_end:
             ke_after = 0.5 * tr.inertia_about(pts[hit]) * omega ** 2
             # a body lying on two contacts with little motion left comes to rest
             h = heights(c, phi)
-            if abs(omega) < 0.05 and any(abs(h[j]) < 1e-4 for j in range(3) if j != hit):
+            if abs(omega) < 0.05 and any(abs(h[j]) < 1e-4 for j in range(npt) if j != hit):
                 mode = 'rest'
-        impacts.append({'t': t0, 'point': f'P{hit + 1}', 'roll_deg': float(np.degrees(phi)),
+        v_after = v if mode in ('flight', 'slide') else omega * np.array([-arm_new[1], arm_new[0]])
+        impacts.append({'t': t0, 'point': names[hit], 'roll_deg': float(np.degrees(phi)),
+                        'dv_cm': float(np.hypot(*(v_after - v_before))),
                         'ke_before': ke_before, 'ke_after': ke_after,
                         'losses': {k: float(x) for k, x in out.losses.items()},
                         'rops_energy': float(out.rops_energy), 'separates': mode == 'flight',
                         'omega_after': omega})
-        record([t0], [phi], [omega], mode if mode != 'pivot' else f'P{hit + 1}')
-    first_rops = next((i for i in impacts if i['point'] == 'P3'), None)
-    first_wheel = next((i for i in impacts if i['point'] == 'P2'), None)
-    return UpsetRun(t=np.array(rows_t), phi=np.array(rows_phi), omega=np.array(rows_w),
-                    mode=np.array(rows_mode), impacts=impacts,
-                    e_rops=first_rops['rops_energy'] if first_rops else 0.0,
-                    tyre_loss=sum(first_wheel['losses'].values()) if first_wheel else 0.0)
+        record([t0], [phi], [omega], mode if mode != 'pivot' else names[hit])
+    run = UpsetRun(t=np.array(rows_t), phi=np.array(rows_phi), omega=np.array(rows_w),
+                   mode=np.array(rows_mode), impacts=impacts)
+    first_rops = run.first('P3')
+    run.e_rops = first_rops['rops_energy'] if first_rops else 0.0
+    c = run.wheel_impact
+    if c is not None:   # every wheel-contact loss from C until the ROPS touches (bounces included)
+        t_e = first_rops['t'] if first_rops else np.inf
+        run.tyre_loss = float(sum(sum(i['losses'].values()) for i in impacts
+                                  if i['point'] != 'P3' and c['t'] <= i['t'] < t_e))
+    return run
 
 
 def _pushed_in(pts, cm_b, c, phi, out, hit, n, h, ctx):
@@ -298,7 +343,7 @@ def _pushed_in(pts, cm_b, c, phi, out, hit, n, h, ctx):
         v = np.array([-out.omega * arm[1], out.omega * arm[0]])
     w = float(out.omega)
     res = []
-    for j in range(3):
+    for j in range(len(pts)):
         if j == hit or abs(h[j]) > 1e-6:
             continue
         r = np.array(rotate(pts[j] - cm_b, phi))
