@@ -64,3 +64,37 @@ def test_convex_sliding_leaves_the_ground_with_mu_times_the_slip_speed(tractor):
     ut = u[0] * t[0] + u[1] * t[1]
     assert abs(ut) > 0.01
     assert un == pytest.approx(mu * abs(ut), rel=1e-6)
+
+
+def test_an_elastic_sidewall_throws_the_tractor_into_flight_with_its_roll_rate_kept(tractor):
+    """The tyre sidewall under the cm bounces the tractor: roll rate about kept, flight until the ROPS lands."""
+    from rollover_monitor.physics.impacts import HardImpact
+    from rollover_monitor.physics.upset import TyreSidewall
+    phi0 = tractor.static_tip_angle + np.radians(0.5)
+    hard = simulate_upset(RolloverModel(tractor, HardImpact(), RestitutionImpact(0.0)), SLOPE, phi0, 0.0, t_end=2.5)
+    tyre = TyreSidewall(0.03, RestitutionImpact(0.7, loss_name='tyres'))
+    run = simulate_upset(RolloverModel(tractor, HardImpact(), RestitutionImpact(0.0), sidewall=tyre),
+                         SLOPE, phi0, 0.0, t_end=2.5)
+    c = run.wheel_impact
+    assert c['point'] == 'SW' and c['separates']
+    assert c['t'] < hard.wheel_impact['t']                        # the bulge touches first
+    i_c = run.impacts.index(c)
+    rate_before = float(np.interp(c['t'] - 1e-4, run.t, run.omega))
+    assert abs(c['omega_after'] - rate_before) < 0.1 * rate_before  # the hard face takes a third
+    assert hard.wheel_impact['omega_after'] < 0.75 * float(np.interp(hard.wheel_impact['t'] - 1e-4, hard.t, hard.omega))
+    assert run.impacts[i_c + 1]['point'] == 'P3'                   # it flies until the ROPS lands
+    assert c['ke_before'] - c['ke_after'] == pytest.approx(c['losses']['tyres'], rel=1e-6)
+    assert run.tyre_loss < 0.5 * hard.tyre_loss and run.e_rops > 1.5 * hard.e_rops
+
+
+def test_a_hard_sidewall_bulge_is_pivoted_over(tractor):
+    """Restitution 0: no bounce, the tractor turns about the bulge until the next point lands."""
+    from rollover_monitor.physics.impacts import HardImpact
+    from rollover_monitor.physics.upset import TyreSidewall
+    tyre = TyreSidewall(0.03, RestitutionImpact(0.0, loss_name='tyres'))
+    run = simulate_upset(RolloverModel(tractor, HardImpact(), RestitutionImpact(0.0), sidewall=tyre),
+                         SLOPE, tractor.static_tip_angle + np.radians(0.5), 0.0, t_end=2.5)
+    c = run.impacts[0]
+    assert c['point'] == 'SW' and not c['separates']
+    assert 'SW' in set(run.mode) and 'flight' not in set(run.mode[run.t < run.impacts[1]['t']])
+    assert run.impacts[1]['point'] in ('P2', 'P3')

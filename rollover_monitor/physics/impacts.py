@@ -69,6 +69,56 @@ def _momentum_balance(ctx: ImpactContext, v):
 
 
 @dataclass
+class _ContactFrame:
+    """A free planar body meeting the ground at one point: what every impulse law at that point needs.
+
+    r: cm -> contact point; un, ut: the contact point's velocity along the ground normal and
+    tangent; k_nn, k_tt, k_nt: the contact velocity change per unit impulse (Delassus matrix).
+    Broadcasts over arrays like the laws.
+    """
+
+    ctx: ImpactContext
+    r: tuple
+    un: np.ndarray
+    ut: np.ndarray
+    k_nn: np.ndarray
+    k_tt: np.ndarray
+    k_nt: np.ndarray
+
+    @classmethod
+    def of(cls, ctx: ImpactContext) -> '_ContactFrame':
+        m, ic = ctx.mass, ctx.inertia_cm
+        v, w = ctx.cm_velocity, ctx.omega
+        r = (-ctx.arm_new[0], -ctx.arm_new[1])
+        n, t = ctx.normal, ctx.tangent
+        u = (v[0] - w * r[1], v[1] + w * r[0])
+        rn, rt = cross(r, n), cross(r, t)
+        return cls(ctx, r, u[0] * n[0] + u[1] * n[1], u[0] * t[0] + u[1] * t[1],
+                   1 / m + rn * rn / ic, 1 / m + rt * rt / ic, rn * rt / ic)
+
+    @property
+    def det(self):
+        return self.k_nn * self.k_tt - self.k_nt * self.k_nt
+
+    def after(self, pn, pt):
+        """cm velocity (vx, vy), roll rate and kinetic energy after the impulses pn (normal), pt (tangential)."""
+        ctx = self.ctx
+        n, t = ctx.normal, ctx.tangent
+        m, ic = ctx.mass, ctx.inertia_cm
+        v = ctx.cm_velocity
+        px, py = pn * n[0] + pt * t[0], pn * n[1] + pt * t[1]
+        vx, vy = v[0] + px / m, v[1] + py / m
+        omega = ctx.omega + cross(self.r, (px, py)) / ic
+        return vx, vy, omega, 0.5 * m * (vx * vx + vy * vy) + 0.5 * ic * omega ** 2
+
+
+def _rops_losses(loss, ground_absorption):
+    """Ledger of a ROPS impact loss split with the ground by k_g (eq. 5.38): (losses, rops energy)."""
+    kg = np.asarray(ground_absorption, float)
+    return {'rops': loss * (1 - kg), 'ground': loss * kg}, loss * (1 - kg)
+
+
+@dataclass
 class HardImpact:
     """Totally inelastic impact: angular momentum about the new contact conserved (eq. 2.10, 5.12-5.15).
 
@@ -86,9 +136,8 @@ class HardImpact:
         loss = ctx.kinetic_energy - 0.5 * ctx.inertia_new * omega ** 2
         if not self.rops:
             return ImpactOutcome(omega=omega, losses={self.loss_name: loss})
-        kg = np.asarray(self.ground_absorption, float)
-        return ImpactOutcome(omega=omega, losses={'rops': loss * (1 - kg), 'ground': loss * kg},
-                             rops_energy=loss * (1 - kg))
+        losses, rops = _rops_losses(loss, self.ground_absorption)
+        return ImpactOutcome(omega=omega, losses=losses, rops_energy=rops)
 
 
 @dataclass
@@ -141,45 +190,27 @@ class SlidingRopsImpact:
     name: str = 'rops_sliding'
 
     def apply(self, ctx: ImpactContext) -> ImpactOutcome:
-        m, Ic = ctx.mass, ctx.inertia_cm
         mu = np.asarray(self.mu, float)
-        kg = np.asarray(self.ground_absorption, float)
-        v = ctx.cm_velocity
-        r = (-ctx.arm_new[0], -ctx.arm_new[1])        # cm -> contact point
-        n, t = ctx.normal, ctx.tangent
-        w = ctx.omega
-        u = (v[0] - w * r[1], v[1] + w * r[0])       # contact point velocity
-        un = u[0] * n[0] + u[1] * n[1]
-        ut = u[0] * t[0] + u[1] * t[1]
-        # Contact velocity change per unit impulse along n and t (Delassus matrix).
-        rn, rt = cross(r, n), cross(r, t)
-        k_nn = 1 / m + rn * rn / Ic
-        k_tt = 1 / m + rt * rt / Ic
-        k_nt = rn * rt / Ic
-        det = k_nn * k_tt - k_nt * k_nt
-        pn_stick = (-un * k_tt + ut * k_nt) / det
-        pt_stick = (-ut * k_nn + un * k_nt) / det
+        f = _ContactFrame.of(ctx)
+        un, ut, k_nn, k_tt, k_nt = f.un, f.ut, f.k_nn, f.k_tt, f.k_nt
+        pn_stick = (-un * k_tt + ut * k_nt) / f.det
+        pt_stick = (-ut * k_nn + un * k_nt) / f.det
         sticks = np.abs(pt_stick) <= mu * pn_stick
         direction = np.sign(pt_stick)
         pn_slide = -un / (k_nn + k_nt * direction * mu)
         pn = np.where(sticks, pn_stick, pn_slide)
         pt = np.where(sticks, pt_stick, direction * mu * pn_slide)
-        px, py = pn * n[0] + pt * t[0], pn * n[1] + pt * t[1]
-        vx, vy = v[0] + px / m, v[1] + py / m
-        omega = w + cross(r, (px, py)) / Ic
-        ke_before = ctx.kinetic_energy
-        ke_after = 0.5 * m * (vx * vx + vy * vy) + 0.5 * Ic * omega ** 2
-        impact_loss = ke_before - ke_after
+        _, _, omega, ke_after = f.after(pn, pt)
+        impact_loss = ctx.kinetic_energy - ke_after
         ke_rot = 0.5 * ctx.inertia_new * omega ** 2
         over = ke_rot > ke_after
         if np.any(over):   # rotation about the contact cannot carry more than the body has
             omega = np.where(over, np.sign(omega) * np.sqrt(2 * ke_after / ctx.inertia_new), omega)
             ke_rot = np.where(over, ke_after, ke_rot)
         sliding = ke_after - ke_rot
-        return ImpactOutcome(omega=omega,
-                             losses={'rops': impact_loss * (1 - kg), 'ground': impact_loss * kg,
-                                     'sliding': sliding},
-                             sliding_energy=sliding, rops_energy=impact_loss * (1 - kg))
+        losses, rops = _rops_losses(impact_loss, self.ground_absorption)
+        return ImpactOutcome(omega=omega, losses={**losses, 'sliding': sliding},
+                             sliding_energy=sliding, rops_energy=rops)
 
 
 def hard_rops(ground_absorption=0.0) -> HardImpact:
@@ -244,23 +275,12 @@ class RestitutionImpact:
     name: str = 'restitution'
 
     def apply(self, ctx: ImpactContext) -> ImpactOutcome:
-        m, Ic = ctx.mass, ctx.inertia_cm
         e = float(self.restitution)
-        v = ctx.cm_velocity
-        r = (-ctx.arm_new[0], -ctx.arm_new[1])        # cm -> contact point
-        n, t = ctx.normal, ctx.tangent
-        w = ctx.omega
-        u = (v[0] - w * r[1], v[1] + w * r[0])       # contact point velocity
-        un = u[0] * n[0] + u[1] * n[1]
-        ut = u[0] * t[0] + u[1] * t[1]
-        rn, rt = cross(r, n), cross(r, t)
-        k_nn = 1 / m + rn * rn / Ic
-        k_tt = 1 / m + rt * rt / Ic
-        k_nt = rn * rt / Ic
-        det = k_nn * k_tt - k_nt * k_nt
+        f = _ContactFrame.of(ctx)
+        un, ut, k_nn, k_tt, k_nt = f.un, f.ut, f.k_nn, f.k_tt, f.k_nt
         dn = -(1 + e) * un                            # wanted normal velocity change
-        pn = (dn * k_tt + ut * k_nt) / det
-        pt = (-ut * k_nn - dn * k_nt) / det
+        pn = (dn * k_tt + ut * k_nt) / f.det
+        pt = (-ut * k_nn - dn * k_nt) / f.det
         if self.mu is not None and abs(pt) > self.mu * pn:
             direction = np.sign(pt)
             mu = self.mu
@@ -274,20 +294,15 @@ class RestitutionImpact:
             else:
                 pn = dn / (k_nn + k_nt * direction * mu)
             pt = direction * mu * pn
-        px, py = pn * n[0] + pt * t[0], pn * n[1] + pt * t[1]
-        vx, vy = v[0] + px / m, v[1] + py / m
-        omega = w + cross(r, (px, py)) / Ic
-        ke_before = ctx.kinetic_energy
-        ke_after = 0.5 * m * (vx * vx + vy * vy) + 0.5 * Ic * omega ** 2
-        loss = max(float(ke_before - ke_after), 0.0)
+        vx, vy, omega, ke_after = f.after(pn, pt)
+        loss = max(float(ctx.kinetic_energy - ke_after), 0.0)
+        r, n = f.r, ctx.normal
         un_after = (vx - omega * r[1]) * n[0] + (vy + omega * r[0]) * n[1]
         if self.loss_name == 'rops':
-            kg = self.ground_absorption
-            losses = {'rops': loss * (1 - kg), 'ground': loss * kg}
-            rops = loss * (1 - kg)
+            losses, rops = _rops_losses(loss, self.ground_absorption)
         else:
             losses, rops = {self.loss_name: loss}, 0.0
-        return ImpactOutcome(omega=np.float64(omega), losses=losses, rops_energy=rops,
+        return ImpactOutcome(omega=np.float64(omega), losses=losses, rops_energy=float(rops),
                              velocity=(float(vx), float(vy)), separates=bool(un_after > 1e-3))
 
 
