@@ -63,6 +63,15 @@ def impact_table(problem, base_phys, fit_phys, base_fit, best_fit):
                         'rate_before_rad_s': _r(w_before), 'rate_after_rad_s': _r(ev['omega_after']),
                         'energy_loss_J': _r(sum(ev['losses'].values()), 1)}
         rows.append(row)
+    if problem.t_landing is not None:   # the landing after E (how the tractor left the ROPS)
+        row = {'impact': 'landing after E', 't_s': round(problem.t_landing, 4), 'data': {}}
+        for tag, phys, f in (('base', base_phys, base_fit), ('fitted', fit_phys, best_fit)):
+            if phys.t_next is None:
+                row[tag] = None
+                continue
+            t_model = f.values['t_release_abs'] + phys.t_next
+            row[tag] = {'t_s': round(t_model, 4), 'timing_error_s': round(t_model - problem.t_landing, 4)}
+        rows.append(row)
     return rows
 
 
