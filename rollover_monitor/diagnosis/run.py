@@ -19,6 +19,7 @@ PAIR_SCREEN_NFEV = 8     # every pair: a short fit from its singles' optima
 PAIR_NFEV = 30           # the most promising pairs: fitted to convergence
 PAIR_REFINE = 6
 BASE_RESTARTS = 3
+PAIR_MIN_GAIN = 0.0      # a candidate takes part in pairs when its single lowers the base BIC by more
 _PROBLEM = None
 
 
@@ -101,8 +102,12 @@ def diagnose(rec, tractor, slope_deg, workers=None):
         for n in names:
             if fits[(n,)].chi2 > base.chi2:
                 fits[(n,)] = _padded(problem, (n,), base)
+        # pairs among the candidates that improved the base on their own (lowered its BIC at all):
+        # a pair of effects of which one explains nothing alone is not fitted
+        improved = [n for n in names if fits[(n,)].bic < base.bic - PAIR_MIN_GAIN]
+        skipped = [p for p in itertools.combinations(names, 2) if not set(p) <= set(improved)]
         jobs = []
-        for a, b in itertools.combinations(names, 2):
+        for a, b in itertools.combinations(improved, 2):
             fa, fb = fits[(a,)], fits[(b,)]
             first, second = (fa, fb) if fa.chi2 <= fb.chi2 else (fb, fa)
             s1 = _pad((a, b), {**first.values, **{k: v for k, v in second.values.items() if '.' in k}}, nuis)
@@ -137,6 +142,7 @@ def diagnose(rec, tractor, slope_deg, workers=None):
             if fits[(s,)].chi2 < fits[pair].chi2 - 1e-9:
                 fits[pair] = _padded(problem, pair, fits[(s,)])
     sel = select(base, fits)
+    sel.skipped_pairs = len(skipped)
     return problem, base, fits, sel
 
 

@@ -17,6 +17,7 @@ run equals `simulate()` (same laws, same events, same energies).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -131,17 +132,20 @@ def simulate_upset(model, slope: float, phi0: float, omega0: float = 0.0, t_end:
             ik = tr.inertia_about(pts[k])
             arm_b = cm_b - pts[k]
 
-            def rhs(_t, y, arm_b=arm_b, ik=ik):
-                ax, _ = rotate(arm_b, y[0])
-                return [y[1], -m * G * ax / ik]
+            a0, a1, gk = float(arm_b[0]), float(arm_b[1]), m * G / ik
+
+            def rhs(_t, y, a0=a0, a1=a1, gk=gk):   # eq. 5.4; the x of rotate(arm_b, phi), inlined
+                return [y[1], -gk * (a0 * math.cos(y[0]) - a1 * math.sin(y[0]))]
             evs = []
             others = [j for j in range(npt) if j != k]
+            n0, n1 = float(n[0]), float(n[1])
             for j in others:
-                rel = pts[j] - pts[k]
+                r0, r1 = (float(x) for x in pts[j] - pts[k])
+                h0 = float(pk @ n) + 1e-9
 
-                def ev(_t, y, rel=rel, pk=pk):
-                    d = rotate(rel, y[0])
-                    return (pk[0] + d[0]) * n[0] + (pk[1] + d[1]) * n[1] + 1e-9
+                def ev(_t, y, r0=r0, r1=r1, h0=h0):   # height of point j: (pk + rotate(rel, phi)) . n
+                    c, s_ = math.cos(y[0]), math.sin(y[0])
+                    return h0 + (r0 * c - r1 * s_) * n0 + (r0 * s_ + r1 * c) * n1
                 ev.terminal, ev.direction = True, -1
                 evs.append(ev)
             key = None
