@@ -1,10 +1,11 @@
 """Benchmark: wall-clock and CPU seconds of `diagnose` per recording of the concealed set, and
 the confusion table of what it named against the truth files.
 
-Runs the whole diagnosis (events, base fit, 12 single and 66 pair fits, selection, report,
-plots) in this process, as the CLI does, with the default worker pool (up to 2 processes),
+Runs the whole diagnosis (events, base fit, 12 single fits, the pairs among the candidates that
+improved the base alone, selection, report, plots) in this process, as the CLI does, with the default worker pool (up to 2 processes),
 and prints one line per recording plus the median. The target is under 30 s per recording on
-the 2-core machine. The CPU figure counts this process and its worker processes.
+the 2-core machine. The CPU figure counts this process and its worker processes; the load
+average (1 min) before and after each recording shows how much of the machine it had.
 
     .venv/bin/python bench/bench_diagnose.py [--cases null thesis ...] [--workers N]
 """
@@ -38,7 +39,7 @@ def main_bench(argv=None) -> int:
     ap.add_argument('--workers', type=int, default=None)
     args = ap.parse_args(argv)
     cases = args.cases or sorted(p.name[:-len('.truth.json')] for p in CONCEALED.glob('*.truth.json'))
-    walls = []
+    walls, cpus = [], []
     rows = []
     print(f'diagnose per recording ({os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at start)')
     for case in cases:
@@ -48,6 +49,7 @@ def main_bench(argv=None) -> int:
                    '--tractor', str(ROOT / truth['tractor']), '--out', out]
             if args.workers:
                 cmd += ['--workers', str(args.workers)]
+            load0 = os.getloadavg()[0]
             c0, t0 = _cpu(), time.perf_counter()
             with open(os.devnull, 'w') as devnull:
                 stdout, sys.stdout = sys.stdout, devnull
@@ -58,10 +60,13 @@ def main_bench(argv=None) -> int:
             wall, cpu = time.perf_counter() - t0, _cpu() - c0
             doc = json.loads((Path(out) / 'diagnosis.json').read_text()) if rc == 0 else None
         walls.append(wall)
+        cpus.append(cpu)
         named = sorted(e['name'] for e in doc['effects']) if doc else ['(exit %d)' % rc]
         rows.append((case, sorted(truth['effects']), named, doc))
-        print(f'  {case:18s} {truth["rate_hz"]:5d} Hz  {wall:6.1f} s wall  {cpu:6.1f} s cpu  exit {rc}', flush=True)
-    print(f'median {statistics.median(walls):.1f} s, max {max(walls):.1f} s per recording (target < 30 s)')
+        print(f'  {case:18s} {truth["rate_hz"]:5d} Hz  {wall:6.1f} s wall  {cpu:6.1f} s cpu  '
+              f'load {load0:.1f} -> {os.getloadavg()[0]:.1f}  exit {rc}', flush=True)
+    print(f'wall: median {statistics.median(walls):.1f} s, max {max(walls):.1f} s; cpu: median '
+          f'{statistics.median(cpus):.1f} s, max {max(cpus):.1f} s per recording (target < 30 s)')
     print()
     print('| case | hidden effects | named | ambiguous | residual before -> after | E_ROPS base -> fitted (truth) |')
     print('|---|---|---|---|---|---|')

@@ -2,7 +2,7 @@
 with hidden effects. The tool is run as a user runs it (the CLI, in a subprocess) and never sees
 the truth files; this test compares its diagnosis.json with them.
 
-Each case runs the whole diagnosis once (about 10-30 s on a busy 2-core machine).
+Each case runs the whole diagnosis once (about 5-60 s on a busy 2-core machine).
 """
 import json
 import subprocess
@@ -36,14 +36,6 @@ def test_the_set_is_there():
     assert 'null' in CASES and 'thesis' in CASES and len(CASES) >= 8
 
 
-# Cases where the diagnosis, measured on this set, does not name every hidden effect (it names
-# nothing wrong there either: the missing effect is reported as ambiguous). See the README table.
-MISSES = {
-    'thesis': 'the roll rate after the ROPS impact is explained as well by a sliding ROPS as by one '
-              'that springs back: rops_sliding is reported as ambiguous, not named',
-}
-
-
 @pytest.mark.parametrize('case', CASES)
 def test_names_nothing_that_is_not_there(case, tmp_path_factory):
     """Naming a wrong effect is worse than naming none."""
@@ -54,8 +46,7 @@ def test_names_nothing_that_is_not_there(case, tmp_path_factory):
         assert doc['verdict'] == 'no significant mismatch' and doc['effects'] == []
 
 
-@pytest.mark.parametrize('case', [pytest.param(c, marks=pytest.mark.xfail(strict=False, reason=MISSES[c]))
-                                  if c in MISSES else c for c in CASES])
+@pytest.mark.parametrize('case', CASES)
 def test_names_every_hidden_effect(case, tmp_path_factory):
     truth, doc, stdout, out = diagnosis(case, tmp_path_factory)
     named = sorted(e['name'] for e in doc['effects'])
@@ -77,11 +68,13 @@ def test_report_and_fit_improvement(case, tmp_path_factory):
     assert (out / 'comparison.png').stat().st_size > 0 and (out / 'residuals.png').stat().st_size > 0
 
 
-@pytest.mark.xfail(strict=False, reason=MISSES['thesis'])
 def test_thesis_loop(tmp_path_factory):
-    """The thesis story: inelastic base -> elastic tyres + sliding ROPS, E_ROPS within 5 % of 1095 J."""
+    """The thesis story: inelastic base -> elastic tyres + sliding ROPS, E_ROPS within 5 % of 1095 J
+    (the fitted model's figure, reported with its standard error)."""
     truth, doc, _, _ = diagnosis('thesis', tmp_path_factory)
     assert sorted(e['name'] for e in doc['effects']) == ['rops_sliding', 'tyre_elasticity']
+    assert doc['ambiguous'] == []
     assert abs(doc['rops_energy_J']['fitted'] - 1095.0) <= 0.05 * 1095.0, doc['rops_energy_J']
+    assert 0 < doc['rops_energy_J']['fitted_uncertainty'] < 0.5 * doc['rops_energy_J']['fitted']
     assert abs(doc['rops_energy_J']['base'] - 1095.0) > 0.05 * 1095.0
     assert 'tyre_elasticity' in doc['sentence'] and 'rops_sliding' in doc['sentence']

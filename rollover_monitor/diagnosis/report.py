@@ -211,6 +211,9 @@ def build(problem, base, fits, sel, base_phys, fit_phys, rec, tractor_file, slop
             'criterion': 'BIC = chi2 + k ln N on residuals whitened by noise + model tolerance',
             'threshold_delta_bic': DELTA_BIC, 'max_correlation': MAX_CORRELATION, 'min_z': Z_MIN,
             'chosen_model': list(sel.chosen), 'delta_bic_vs_base': round(sel.delta_bic, 1),
+            'pairs_fitted': sum(1 for n in fits if len(n) == 2),
+            'pairs_skipped': sel.skipped_pairs,
+            'pairs_rule': 'pairs are fitted among the candidates whose single fit lowers the base BIC',
             'reasons': sel.reasons,
             'ranking': [{'model': list(n), 'delta_bic_vs_base': round(base.bic - fits[n].bic, 1)}
                         for n in ranking[:12]],

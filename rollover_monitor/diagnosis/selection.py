@@ -46,6 +46,7 @@ class Selection:
     reasons: list = field(default_factory=list)
     delta_bic: float = 0.0             # base BIC - chosen BIC
     alternatives: list = field(default_factory=list)   # models within DELTA_BIC naming other effects
+    skipped_pairs: int = 0             # pairs not fitted: one of their effects did not improve the base alone
 
 
 def _effect_keys(fit, name):
