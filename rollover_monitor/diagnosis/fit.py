@@ -35,6 +35,7 @@ STILL_FLOOR = 1e-4     # rad/s: the held machine does not move
 TIMING_TOL = 0.003     # s, added to the sample period for the impact-time residuals
 LANDING_TOL = 0.015    # s, and LANDING_REL of the time since E: the landing after E (contact details matter)
 LANDING_REL = 0.1
+LANDING_SPAN = 0.15    # s simulated past the data's landing after E
 TILT_TOL = np.radians(0.3)   # rad: mount alignment and contact-geometry tolerance of the still tilt
 MAX_NFEV = 100
 GRID_POINTS = 12
@@ -126,7 +127,9 @@ class Problem:
         key = tuple(round(values.get(k, np.nan), 12) if k in values else None for k in PHYSICS_KEYS)
         hit = self._cache.get(key)
         if hit is None:
-            span = max(self.t1, (self.t_landing or 0.0) + 0.1) - values['t_release_abs'] + 0.2
+            # up to the end of the compared window (plus the smoothing margin) and past the landing
+            # after E by LANDING_SPAN
+            span = max(self.t1 + 0.12, (self.t_landing or 0.0) + LANDING_SPAN) - values['t_release_abs']
             hit = run_physics(self.tractor, self.slope_deg, values, max(span, 0.5))
             self._cache[key] = hit
             if len(self._cache) > 48:
@@ -147,6 +150,9 @@ class Problem:
         dur = values.get('ground_absorption.duration_s', 0.0)
         for label, tt, sig in self.timing:
             tm = {'C': phys.t_c, 'E': phys.t_e, 'L': phys.t_next}[label]
+            if tm is None and label == 'L' and phys.t_e is not None:
+                # no landing by the end of the run: it lands later than that (a bound, continuous)
+                tm = float(phys.t[-1])
             if tm is None:
                 tr.append(5.0)        # the model has no such impact: a large, bounded miss
                 continue
