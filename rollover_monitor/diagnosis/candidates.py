@@ -49,6 +49,7 @@ class Candidate:
     params: tuple
     description: str
     sentence: str      # plain-language phrase of what it means for the test
+    acts_on: str = 'all'   # 'C' (the wheel impact), 'E' (the ROPS impact) or 'all' (the whole motion)
 
 
 CANDIDATES = (
@@ -58,22 +59,22 @@ CANDIDATES = (
               'compliant tyre at the wheel-face impact C: the ground-normal velocity of the cm is returned '
               'by the factor ke (ElasticTyreImpact, chapter-6 convention), and the deflected sidewall '
               'reaches the slope bulge_m outside the wheel face, before the rigid upper wheel edge would',
-              'the tyres returned part of the wheel-impact energy'),
+              'the tyres returned part of the wheel-impact energy', acts_on='C'),
     Candidate('rops_sliding', 'physics',
               (Param('mu', 1.6, 0.0, 1.6, 0.2, 0.6, relevant=0.3),),
               'the ROPS point slides on the ground at E with Coulomb friction mu (SlidingRopsImpact); '
               'mu >= 1.59 sticks (= base)',
-              'the ROPS slid on the ground instead of pivoting'),
+              'the ROPS slid on the ground instead of pivoting', acts_on='E'),
     Candidate('ground_absorption', 'physics',
               (Param('duration_s', 0.0, 0.0, 0.12, 0.02, 0.03, 's', cheap=True, relevant=0.008),),
               'soft ground under the ROPS yields during E: the ROPS impact lasts duration_s instead of '
               'being instantaneous: the roll rate relaxes into the rigid post-impact motion with this time constant (the energy split ground/ROPS is not observable from an IMU)',
-              'the ground yielded under the ROPS and spread the ROPS impact over time'),
+              'the ground yielded under the ROPS and spread the ROPS impact over time', acts_on='E'),
     Candidate('rops_springback', 'physics',
               (Param('restitution', 0.0, 0.0, 0.98, 0.1, 0.3, relevant=0.1),),
               'the ROPS springs back elastically at E: Newton restitution at the ROPS point '
               '(RestitutionImpact at P3)',
-              'the ROPS sprang back and returned part of the impact'),
+              'the ROPS sprang back and returned part of the impact', acts_on='E'),
     Candidate('initial_velocity', 'physics',
               (Param('omega0', 0.0, 0.0, 1.5, 0.1, 0.02, 'rad/s', relevant=0.05),),
               'released with a roll rate omega0 (rad/s) instead of from rest',

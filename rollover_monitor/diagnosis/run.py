@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import itertools
 import os
+
+import numpy as np
 from concurrent.futures import ProcessPoolExecutor
 
 from rollover_monitor.diagnosis.candidates import BY_NAME, CANDIDATES
@@ -19,6 +21,7 @@ PAIR_SCREEN_NFEV = 8     # every pair: a short fit from its singles' optima
 PAIR_NFEV = 30           # the most promising pairs: fitted to convergence
 PAIR_REFINE = 6
 BASE_RESTARTS = 3
+BASE_LN_DELTA = tuple(np.log([1e-3, 5e-3, 2e-2]))   # starts of the base fit: rad past the tipping point
 PAIR_MIN_GAIN = 0.0      # a candidate takes part in pairs when its single lowers the base BIC by more
 _PROBLEM = None
 
@@ -76,7 +79,13 @@ def diagnose(rec, tractor, slope_deg, workers=None):
     """Run the whole diagnosis; returns (problem, base fit, fits by names, selection)."""
     events = find_events(rec)
     problem = Problem(rec, events, tractor, slope_deg)
+    # the angle past the tipping point at the release is not known when the tractor file is off
+    # (a higher cm tips earlier): the base fit starts from the tilt at rest and from a few angles
     base = fit(problem, ())
+    for ln_delta in BASE_LN_DELTA:
+        b2 = fit(problem, (), start={'ln_delta': ln_delta})
+        if b2.chi2 < base.chi2:
+            base = b2
     names = [c.name for c in CANDIDATES]
     workers = workers or min(2, os.cpu_count() or 1)
     fits = {}

@@ -8,9 +8,12 @@ fit.py), k = all fitted parameters (nuisance included), N = residuals. Rules:
 2. a pair is chosen over the best single only when it lowers that single's BIC by DELTA_BIC too;
 3. another model within DELTA_BIC of the chosen one that names different effects makes
    those effects ambiguous: they are reported as such, not named;
-4. identifiability: two chosen parameters correlated beyond MAX_CORRELATION trade off against
-   each other; both effects are named only if each pays for itself with the other free (the
-   pair lowers the BIC of either single by DELTA_BIC: drop-one test), else both are ambiguous;
+4. identifiability: parameters of the two effects of a chosen pair correlated beyond
+   MAX_CORRELATION trade off. Effects at different impacts (C and E) are both named if each
+   pays for itself with the other free (drop-one test: the pair lowers the BIC of either single
+   by DELTA_BIC); effects of the same impact, or of the whole motion, are not identifiable apart.
+   A pair that fails gives way to the single that passed rule 1 (its partner is ambiguous), or,
+   without one, both are ambiguous;
 5. relevance: a model takes part in rules 1-3 only if each of its effects differs from the
    base value by at least Z_MIN standard errors and by at least the effect's stated relevant
    size (candidates.py, e.g. 0.05 rad/s of release rate, 1 deg of slope): a statistically
@@ -107,9 +110,20 @@ def select(base, fits: dict) -> Selection:
             reasons.append(f'best pair {" + ".join(best_p)} lowers the BIC of {what} by only {gain_p:.1f}')
     if not chosen:
         return Selection((), [], [], reasons, 0.0)
+    ambiguous = []
+    if len(chosen) == 2:
+        weak = _not_identifiable(fits[chosen], chosen, all_fits, reasons)
+        if weak:
+            single = ref.names if ref is not base else None
+            if single and set(single) <= set(chosen):
+                # the pair's extra effect cannot be told apart from its partner: the single stands
+                ambiguous += [e for e in chosen if e not in single]
+                reasons.append(f'the pair is not identifiable: {single[0]} alone is kept')
+                chosen = single
+            else:
+                ambiguous += list(chosen)
     fc = fits[chosen]
     named = list(chosen)
-    ambiguous = []
     alternatives = []
     # rule 3: close alternatives naming other effects
     for n, f in fits.items():
@@ -125,32 +139,6 @@ def select(base, fits: dict) -> Selection:
         alternatives.append(n)
         reasons.append(f'{" + ".join(n)} explains the recording almost as well '
                        f'(BIC {f.bic - fc.bic:+.1f})')
-    # rule 4: identifiability within the chosen model. Strongly correlated parameters of two
-    # effects trade off against each other; both effects are still required only if each one
-    # pays for itself with the other free: the pair lowers the BIC of the single made of either
-    # effect by DELTA_BIC (drop-one test; the z of rule 5 already uses the correlated, marginal
-    # standard errors).
-    keys = {e: _effect_keys(fc, e) for e in chosen}
-    idx = {k: i for i, k in enumerate(fc.keys)}
-    for a in chosen:
-        for b in chosen:
-            if a >= b:
-                continue
-            for ka in keys[a]:
-                for kb in keys[b]:
-                    r = fc.correlation[idx[ka], idx[kb]]
-                    if not (np.isfinite(r) and abs(r) > MAX_CORRELATION):
-                        continue
-                    drop = {e: all_fits[(e,)].bic - fc.bic if (e,) in all_fits else np.inf for e in (a, b)}
-                    weak = [e for e in (a, b) if drop[a if e == b else b] < DELTA_BIC]
-                    if weak:
-                        reasons.append(f'{ka} and {kb} are correlated (r = {r:.2f}) and dropping '
-                                       f'{" or ".join(weak)} costs less than {DELTA_BIC:g} in BIC: not identifiable apart')
-                        ambiguous += [e for e in (a, b) if e not in ambiguous]
-                    else:
-                        reasons.append(f'{ka} and {kb} are correlated (r = {r:.2f}): their values trade off, but '
-                                       f'each effect is required (dropping {a} costs {drop[b]:.1f}, dropping {b} '
-                                       f'costs {drop[a]:.1f} in BIC)')
     # the motion depends on I_cm / m only: mass and roll inertia are never identifiable apart
     for e in INERTIA_PAIR:
         if e in chosen:
@@ -164,3 +152,38 @@ def select(base, fits: dict) -> Selection:
         ambiguous += [e for e in chosen if e not in ambiguous]
     named = [e for e in named if e not in ambiguous]
     return Selection(chosen, named, ambiguous, reasons, float(base.bic - fc.bic), alternatives)
+
+
+def _not_identifiable(fc, chosen, all_fits, reasons):
+    """Rule 4: the effects of a chosen pair whose parameters cannot be told apart (empty if they can).
+
+    Parameters of the two effects correlated beyond MAX_CORRELATION trade off against each other.
+    Two effects at different impacts (the wheel impact C and the ROPS impact E) leave signatures
+    at different times: both are named if each pays for itself with the other free (the pair
+    lowers the BIC of either single by DELTA_BIC: drop-one test). Two effects of the same impact,
+    or an effect of the whole motion (a parameter, a sensor, the release or the slope), change the
+    same few observed quantities: correlated beyond MAX_CORRELATION, they are not identifiable apart.
+    """
+    a, b = chosen
+    idx = {k: i for i, k in enumerate(fc.keys)}
+    for ka in _effect_keys(fc, a):
+        for kb in _effect_keys(fc, b):
+            r = fc.correlation[idx[ka], idx[kb]]
+            if not (np.isfinite(r) and abs(r) > MAX_CORRELATION):
+                continue
+            where = {BY_NAME[a].acts_on, BY_NAME[b].acts_on}
+            if len(where) < 2 or 'all' in where:
+                reasons.append(f'{ka} and {kb} are correlated (r = {r:.2f}) and act on the same '
+                               f'{"impact" if where <= {"C", "E"} else "motion"}: not identifiable apart')
+                return [a, b]
+            keep_only = {e: all_fits[(e,)].bic - fc.bic if (e,) in all_fits else np.inf for e in chosen}
+            cost = {a: keep_only[b], b: keep_only[a]}      # what dropping each effect costs
+            weak = [e for e in chosen if cost[e] < DELTA_BIC]
+            if weak:
+                reasons.append(f'{ka} and {kb} are correlated (r = {r:.2f}) and dropping {" or ".join(weak)} '
+                               f'costs less than {DELTA_BIC:g} in BIC: not identifiable apart')
+                return [a, b]
+            reasons.append(f'{ka} and {kb} are correlated (r = {r:.2f}): their values trade off, but they act '
+                           f'on different impacts and each is required (dropping {a} costs {cost[a]:.1f}, '
+                           f'dropping {b} costs {cost[b]:.1f} in BIC)')
+    return []

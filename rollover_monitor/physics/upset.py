@@ -30,6 +30,7 @@ from rollover_monitor.physics.impacts import FreeBodyContext, ImpactContext, Imp
 
 MAX_IMPACTS = 40
 _FALL_CACHE = {}   # first pivot phase (release -> first contact) by its inputs
+FLIGHT_LOOKAHEAD = 0.5    # s: how far past t_end a flight is followed to its landing
 SEPARATION_SPEED = 1e-3    # m/s: a contact point leaving faster than this has bounced
 
 
@@ -253,7 +254,8 @@ def simulate_upset(model, slope: float, phi0: float, omega0: float = 0.0, t_end:
         else:   # flight
             def state(tau):
                 return c + v * tau + 0.5 * gvec * tau * tau, phi + omega * tau
-            taus = np.arange(dt / 4, t_end - t0 + dt / 4, dt / 4)
+            # a flight under way at t_end is followed to its landing (at most FLIGHT_LOOKAHEAD on)
+            taus = np.arange(dt / 4, t_end - t0 + FLIGHT_LOOKAHEAD, dt / 4)
             cs = c[None, :] + v[None, :] * taus[:, None] + 0.5 * gvec[None, :] * taus[:, None] ** 2
             phis = phi + omega * taus
             hs = np.stack([(cs[:, 0] + rotate(p - cm_b, phis)[0]) * n[0]
