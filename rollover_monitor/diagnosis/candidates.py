@@ -9,7 +9,7 @@ ROPS, eq. 2.10) with the tractor file and the slope given on the command line.
 
 | name | kind | parameters | mechanism |
 |---|---|---|---|
-| tyre_elasticity | physics | ke, bulge_m | `ElasticTyreImpact(ke)` at C: the tyres return part of the impact energy; the sidewall bulge touches first |
+| tyre_elasticity | physics | ke, bulge_m | `TyreSidewall(bulge_m, RestitutionImpact(ke))` at C: the sidewall under the cm bounces the tractor off, it flies with its roll rate kept |
 | rops_sliding | physics | mu | `RestitutionImpact(mu=mu)` at E (= `SlidingRopsImpact`): the ROPS point slides with Coulomb friction |
 | ground_absorption | physics | duration_s | soft soil yields under the ROPS: impact E spread over a duration |
 | rops_springback | physics | restitution | `RestitutionImpact(e)` at E: the ROPS springs back, the roll rate after E partly reversed |
@@ -56,9 +56,10 @@ CANDIDATES = (
     Candidate('tyre_elasticity', 'physics',
               (Param('ke', 0.0, 0.0, 1.0, 0.1, 0.5, relevant=0.1),
                Param('bulge_m', 0.0, 0.0, 0.08, 0.01, 0.0, 'm', relevant=0.01)),
-              'compliant tyre at the wheel-face impact C: the ground-normal velocity of the cm is returned '
-              'by the factor ke (ElasticTyreImpact, chapter-6 convention), and the deflected sidewall '
-              'reaches the slope bulge_m outside the wheel face, before the rigid upper wheel edge would',
+              'elastic tyre at the wheel-face impact C: the sidewall bulges bulge_m out of the wheel face '
+              'under the cm (TyreSidewall, a fourth contact) and returns its normal approach speed by the '
+              'restitution ke (RestitutionImpact; 0 hard, 1 elastic): the tractor bounces off and flies, '
+              'roll rate kept, until the ROPS or the wheel edge lands',
               'the tyres returned part of the wheel-impact energy', acts_on='C'),
     Candidate('rops_sliding', 'physics',
               (Param('mu', 1.6, 0.0, 1.6, 0.2, 0.6, relevant=0.3),),
