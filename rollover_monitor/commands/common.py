@@ -62,3 +62,20 @@ def out_dir(path) -> Path:
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
     return path
+
+
+def write_json(path, doc, indent=2) -> Path:
+    """Write a report as JSON (numpy scalars and arrays as plain numbers and lists), ending in a newline."""
+    import json
+
+    import numpy as np
+
+    def plain(x):
+        if isinstance(x, (np.floating, np.integer)):
+            return x.item()
+        if isinstance(x, np.ndarray):
+            return x.tolist()
+        raise TypeError(type(x).__name__)
+    path = Path(path)
+    path.write_text(json.dumps(doc, indent=indent, default=plain) + '\n')
+    return path

@@ -1,12 +1,11 @@
 """`rollover-monitor diagnose`: model-mismatch discovery on an upset recording (CSV or bag)."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
-from rollover_monitor.commands.common import add_tractor_option, finite_float, out_dir, tractor_from
+from rollover_monitor.commands.common import add_tractor_option, finite_float, out_dir, tractor_from, write_json
 from rollover_monitor.diagnosis.errors import RecordingError
 
 
@@ -17,9 +16,9 @@ def register(sub) -> None:
                     'then released; IMU running before the release). RECORDING is a CSV with the header '
                     't,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z (s, rad/s, m/s^2, REP-103 body axes, REP-145 specific '
                     'force) or a rosbag2 bag with /imu/data. Compares with the inelastic base model, locates the '
-                    'mismatch per phase and impact, fits every candidate effect and every pair, selects by BIC '
-                    '(threshold 10) and writes OUT/diagnosis.json and PNGs; prints one sentence. Bad input: one '
-                    'line and exit code 2.')
+                    'mismatch per phase and impact, fits every candidate effect and the pairs of those that help, '
+                    'selects by BIC (threshold 10) and writes OUT/diagnosis.json and PNGs; prints one sentence. '
+                    'Bad input: one line and exit code 2.')
     p.add_argument('recording', type=Path, help='CSV file, or a rosbag2 bag directory / .mcap / .db3')
     add_tractor_option(p)
     p.add_argument('--slope', type=finite_float(0.0, 45.0), default=12.0, metavar='DEG',
@@ -72,14 +71,7 @@ def cmd_diagnose(args) -> int:
     if not args.no_plots:
         from rollover_monitor.plots.diagnosis import plot_diagnosis
         doc['plots'] = plot_diagnosis(problem, base, chosen, doc, out)
-    (out / 'diagnosis.json').write_text(json.dumps(doc, indent=2, default=_json_default) + '\n')
+    write_json(out / 'diagnosis.json', doc)
     print(doc['sentence'])
     return 0
 
-
-def _json_default(x):
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    raise TypeError(type(x).__name__)

@@ -10,8 +10,9 @@ swings back. `simulate_upset()` follows that: the body is always in one of two m
 * flight: cm ballistic, roll rate constant, ended by the first body point reaching the slope,
 
 and every contact goes through the impact law of that point (P1 and P2: the model's wheel
-law, P3: its ROPS law, the tyre sidewall SW of `model.sidewall`, if any: its own law). A law that returns the post-impact cm velocity with `separates`
-(e.g. `RestitutionImpact` with restitution > 0) starts a flight; otherwise the body pivots
+law, P3: its ROPS law, the tyre sidewall SW of `model.sidewall`, if any: its own law). A law
+that returns the post-impact cm velocity with `separates` (e.g. `RestitutionImpact` with
+restitution > 0) starts a flight; otherwise the body pivots
 about the new contact with the law's roll rate, as in the chain model. Without bounces the
 run equals `simulate()` (same laws, same events, same energies).
 """
