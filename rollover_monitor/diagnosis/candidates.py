@@ -9,7 +9,7 @@ ROPS, eq. 2.10) with the tractor file and the slope given on the command line.
 
 | name | kind | parameters | mechanism |
 |---|---|---|---|
-| tyre_elasticity | physics | ke, bulge_m | `ElasticTyreImpact(ke)` at C: the tyres return part of the impact energy; the sidewall bulge touches first |
+| tyre_elasticity | physics | ke, bulge_m | `TyreSidewall(bulge_m, RestitutionImpact(ke))` at C: the sidewall under the cm bounces the tractor off, it flies with its roll rate kept |
 | rops_sliding | physics | mu | `RestitutionImpact(mu=mu)` at E (= `SlidingRopsImpact`): the ROPS point slides with Coulomb friction |
 | ground_absorption | physics | duration_s | soft soil yields under the ROPS: impact E spread over a duration |
 | rops_springback | physics | restitution | `RestitutionImpact(e)` at E: the ROPS springs back, the roll rate after E partly reversed |
@@ -49,31 +49,33 @@ class Candidate:
     params: tuple
     description: str
     sentence: str      # plain-language phrase of what it means for the test
+    acts_on: str = 'all'   # 'C' (the wheel impact), 'E' (the ROPS impact) or 'all' (the whole motion)
 
 
 CANDIDATES = (
     Candidate('tyre_elasticity', 'physics',
               (Param('ke', 0.0, 0.0, 1.0, 0.1, 0.5, relevant=0.1),
                Param('bulge_m', 0.0, 0.0, 0.08, 0.01, 0.0, 'm', relevant=0.01)),
-              'compliant tyre at the wheel-face impact C: the ground-normal velocity of the cm is returned '
-              'by the factor ke (ElasticTyreImpact, chapter-6 convention), and the deflected sidewall '
-              'reaches the slope bulge_m outside the wheel face, before the rigid upper wheel edge would',
-              'the tyres returned part of the wheel-impact energy'),
+              'elastic tyre at the wheel-face impact C: the sidewall bulges bulge_m out of the wheel face '
+              'under the cm (TyreSidewall, a fourth contact) and returns its normal approach speed by the '
+              'restitution ke (RestitutionImpact; 0 hard, 1 elastic): the tractor bounces off and flies, '
+              'roll rate kept, until the ROPS or the wheel edge lands',
+              'the tyres returned part of the wheel-impact energy', acts_on='C'),
     Candidate('rops_sliding', 'physics',
               (Param('mu', 1.6, 0.0, 1.6, 0.2, 0.6, relevant=0.3),),
               'the ROPS point slides on the ground at E with Coulomb friction mu (SlidingRopsImpact); '
               'mu >= 1.59 sticks (= base)',
-              'the ROPS slid on the ground instead of pivoting'),
+              'the ROPS slid on the ground instead of pivoting', acts_on='E'),
     Candidate('ground_absorption', 'physics',
               (Param('duration_s', 0.0, 0.0, 0.12, 0.02, 0.03, 's', cheap=True, relevant=0.008),),
               'soft ground under the ROPS yields during E: the ROPS impact lasts duration_s instead of '
               'being instantaneous: the roll rate relaxes into the rigid post-impact motion with this time constant (the energy split ground/ROPS is not observable from an IMU)',
-              'the ground yielded under the ROPS and spread the ROPS impact over time'),
+              'the ground yielded under the ROPS and spread the ROPS impact over time', acts_on='E'),
     Candidate('rops_springback', 'physics',
               (Param('restitution', 0.0, 0.0, 0.98, 0.1, 0.3, relevant=0.1),),
               'the ROPS springs back elastically at E: Newton restitution at the ROPS point '
               '(RestitutionImpact at P3)',
-              'the ROPS sprang back and returned part of the impact'),
+              'the ROPS sprang back and returned part of the impact', acts_on='E'),
     Candidate('initial_velocity', 'physics',
               (Param('omega0', 0.0, 0.0, 1.5, 0.1, 0.02, 'rad/s', relevant=0.05),),
               'released with a roll rate omega0 (rad/s) instead of from rest',
