@@ -164,3 +164,24 @@ def test_a_u_turn_on_a_slope_brings_at_most_its_gradient_into_roll(predictor):
     for t, roll, rate, pitch in _plane_turn(25.0, math.pi, 0.5, 2.5):
         ttp.append(predictor.update(10**18 + int(round(t * 1e9)), roll, rate, 2.0, 0.5, pitch).time_to_pnr_s)
     assert all(math.isinf(v) for v in ttp)
+
+
+def test_compiled_scan_equals_its_python_source():
+    """The look-ahead runs compiled (numba); the same function as plain Python gives the same
+    time to the PNR and peak LTR over states across the envelope, PNR found or not."""
+    import numpy as np
+    from rollover_monitor.risk.predict_scan import scan_horizon
+    rng = np.random.default_rng(3)
+    consts = (0.75, 0.85, 1400.0, 1478.0, 0.9, 2.45, 0.5, 1.5, 0.45, 0.15, 3.0, 1.5, 0.0)
+    found = 0
+    for _ in range(400):
+        roll, rate, v, r, pitch = rng.normal(0, [0.35, 0.2, 3.0, 0.3, 0.15])
+        v = abs(v)
+        trends = (abs(v) + rng.normal(0, 0.3), rng.normal(0, 0.3), rng.normal(0, 0.1),
+                  roll + rng.normal(0, 0.05), rng.normal(0, 0.05))
+        args = (roll, rate, v, r, float(rng.uniform(0.2, 1.0)), pitch, rng.normal(0, 0.05)) + trends + consts
+        args = tuple(float(a) for a in args)
+        got, want = scan_horizon(*args), scan_horizon.py_func(*args)
+        found += math.isfinite(want[0])
+        assert got[0] == pytest.approx(want[0], abs=1e-9) and got[1] == pytest.approx(want[1], abs=1e-9)
+    assert 20 < found < 380

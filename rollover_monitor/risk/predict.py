@@ -34,6 +34,7 @@ import math
 from dataclasses import dataclass
 
 from rollover_monitor.risk.heading_tilt import tilt_rate
+from rollover_monitor.risk.predict_scan import scan_horizon, warm_up
 
 G = 9.80665
 
@@ -89,7 +90,6 @@ class Prediction:
 
 
 _NO_PREDICTION = Prediction(math.inf, 1.0, math.inf, 0.0, 0.0)
-_BRAKE_SAMPLES = (0.0, 0.5, 1.0)      # points along a braking at which the tilt is checked
 _SPEED_BISECTIONS = 4
 
 
@@ -99,6 +99,11 @@ class Predictor:
     def __init__(self, axis: TipAxis, settings: PredictionSettings | None = None):
         self.axis = axis
         self.s = settings or PredictionSettings()
+        s, ax = self.s, axis
+        self._constants = tuple(float(c) for c in (
+            self._limit(), ax.tip_angle, ax.inertia, ax.mass, ax.arm, s.brake_decel, s.straighten_s,
+            s.max_slope_change_deg_m, s.max_curvature, s.step_s, s.horizon_s, s.trend_hold_s, s.roll_hold_s))
+        warm_up()
         self.reset()
 
     def reset(self) -> None:
@@ -134,89 +139,12 @@ class Predictor:
     def _limit(self) -> float:
         return self.axis.tip_angle - math.radians(self.s.axis_margin_deg)
 
-    def _lost(self, roll, slope_per_m, v, r, roll_rate_dyn, lim) -> float:
-        """Worst tilt margin (rad, < 0: lost) along a braking from this state."""
-        s = self.s
-        a = s.brake_decel
-        kappa = r / v if v > 0.3 else 0.0
-        t_stop = v / a
-        worst = math.inf
-        for u in _BRAKE_SAMPLES:
-            tau = u * t_stop
-            vu = v - a * tau
-            phi = roll + slope_per_m * (v * tau - 0.5 * a * tau * tau)
-            ku = kappa * max(0.0, 1.0 - tau / s.straighten_s)
-            tilt = abs(math.atan2(G * math.sin(phi) + vu * vu * ku, G * math.cos(phi)))
-            worst = min(worst, lim - tilt)
-        if roll_rate_dyn != 0.0:
-            # roll energy towards the tip against the barrier left (pendulum about the axis)
-            lat = G * math.sin(roll) + v * r
-            tilt = abs(math.atan2(lat, G * math.cos(roll)))
-            w = roll_rate_dyn if lat >= 0 else -roll_rate_dyn
-            if w > 0:
-                ax = self.axis
-                gap = max(lim - tilt, 0.0)
-                if 0.5 * ax.inertia * w * w >= ax.mass * G * ax.arm * (1.0 - math.cos(gap)):
-                    worst = min(worst, -1e-3)
-        return worst
-
     def _scan(self, roll, roll_rate, speed, yaw_rate, factor=1.0, pitch=0.0, heading_rate=0.0):
         """(time to PNR, peak LTR) along the horizon with the speed scaled by ``factor``."""
-        s = self.s
-        lim = self._limit()
-        v0 = max(speed, 0.0) * factor
-        v_dot = self._v_dot * factor
-        r0 = yaw_rate * factor
-        r_dot = self._r_dot * factor
-        slope_rate = self._slope_rate
-        slope_per_m = slope_rate / self._v if self._v > 0.3 else 0.0
-        # a wheel over a stone or into a rut is not a hillside steepening: bound the gradient change
-        cap = math.radians(s.max_slope_change_deg_m)
-        slope_per_m = max(-cap, min(cap, slope_per_m))
-        dyn = roll_rate - heading_rate - slope_rate
-        # the heading sweeping the present slope's gradient into roll (heading_tilt.py): gravity's
-        # horizontal part in the body turns by -psi while the machine yaws psi on the slope
-        gx, gy, gz = -G * math.sin(pitch), G * math.sin(roll) * math.cos(pitch), G * math.cos(roll) * math.cos(pitch)
-        h, a0 = math.hypot(gx, gy), math.atan2(gy, gx)
-        roll_h0 = math.atan2(gy, gz)
-        psi = 0.0
-        kmax = s.max_curvature
-        lim_tan = math.tan(self.axis.tip_angle)
-        step, hold, roll_hold = s.step_s, s.trend_hold_s, s.roll_hold_s
-        n = int(round(s.horizon_s / step))
-        prev_margin, prev_t = None, 0.0
-        peak = 0.0
-        slope0 = self._slope
-        body = roll - slope0          # roll beyond the slope (load transfer, a dropped wheel)
-        dist = 0.0
-        for k in range(n + 1):
-            tau = k * step
-            th = tau if tau < hold else hold
-            v = v0 + v_dot * th
-            if v < 0.0:
-                v = 0.0
-            r = r0 + r_dot * th
-            if v > 0.3:
-                r = max(-kmax * v, min(kmax * v, r))
-            phi = slope0 + slope_per_m * dist + body + dyn * (tau if tau < roll_hold else roll_hold)
-            if psi != 0.0:
-                # counted where it tilts the machine further (on a plane; a hill's contour circle
-                # keeps its roll while the heading turns, so a fall is not taken for granted)
-                d = math.atan2(h * math.sin(a0 - psi), gz) - roll_h0
-                if abs(phi + d) > abs(phi):
-                    phi += d
-            ltr = abs(G * math.sin(phi) + v * r) / (G * math.cos(phi) * lim_tan)
-            if ltr > peak:
-                peak = ltr
-            margin = self._lost(phi, slope_per_m, v, r, dyn if k == 0 else 0.0, lim)
-            if margin < 0:
-                if prev_margin is None:
-                    return 0.0, peak
-                return prev_t + step * prev_margin / (prev_margin - margin), peak
-            prev_margin, prev_t = margin, tau
-            dist += v * step
-            psi += r * step
-        return math.inf, peak
+        f = float
+        return scan_horizon(f(roll), f(roll_rate), f(speed), f(yaw_rate), f(factor), f(pitch), f(heading_rate),
+                            f(self._v), f(self._v_dot), f(self._r_dot), f(self._slope), f(self._slope_rate),
+                            *self._constants)
 
     def update(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
                pitch: float = 0.0) -> Prediction:
