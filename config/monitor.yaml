@@ -102,7 +102,7 @@ rollover_monitor:
       # accelerometer model noise: vibration, lever arm (m/s^2) [1e-06 .. 20] [read-only]
       accel_model_noise_std: 0.5
       # CAN slope sensor noise (rad) [1e-06 .. 1] [read-only]
-      can_angle_std: 0.017453292519943295
+      can_angle_std: 0.013962634015954637
       # CAN speed noise (m/s) [1e-06 .. 10] [read-only]
       can_speed_std: 0.1
       # gyro reading at or beyond this is saturated (rad/s) [0.1 .. 100] [read-only]
@@ -115,6 +115,8 @@ rollover_monitor:
       model_centripetal: true
       # the CAN slope sensor reports roll/pitch itself (false: it reads the tilt of the specific force, turns included) [read-only]
       can_slope_compensated: false
+      # the CAN slope sensor's low-pass time constant plus latency: it reads the tilt this long ago (s; 0: instantaneous) [0 .. 5] [read-only]
+      can_slope_lag_s: 0.24
       # wheel slip (wheel minus ground speed) 1-sigma (m/s) [0.001 .. 10] [read-only]
       wheel_slip_std: 0.2
       # time constant of the wheel slip (s) [0.01 .. 60] [read-only]

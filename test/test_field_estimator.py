@@ -77,22 +77,34 @@ def test_every_gate_reports_streaks_and_recovers(run):
 
 
 def _bounds(run, dim):
-    # the samples are not independent (vibration, the inclinometer's low-pass, slip lasts
-    # seconds): the interval is taken for an effective count of one sample per 5 s
+    """Two-sided 95 % chi-square interval of a time-averaged NIS of dimension ``dim``:
+    chi2.ppf(0.025 / 0.975, dim * n) / n. The samples are not independent (vibration, the
+    inclinometer's low-pass, a slip lasts seconds), so n is an effective count of one
+    independent sample per 5 s, not the number of samples."""
     n_eff = int(run.t_s[-1] / 5.0)
-    return chi2.ppf(0.005, dim * n_eff) / n_eff, chi2.ppf(0.995, dim * n_eff) / n_eff
+    return chi2.ppf(0.025, dim * n_eff) / n_eff, chi2.ppf(0.975, dim * n_eff) / n_eff
+
+
+def _within(run, name, dim):
+    lo, hi = _bounds(run, dim)
+    assert lo <= run.nis[name] <= hi, f'{run.name}: {name} mean NIS {run.nis[name]:.2f} outside [{lo:.2f}, {hi:.2f}]'
 
 
 def test_accelerometer_nis_time_average_within_chi_square_bounds(run):
-    """The tilt measurement: time-averaged NIS inside the two-sided 99 % chi-square interval."""
-    lo, hi = _bounds(run, 3)
-    assert lo <= run.nis['accel'] <= hi, f'{run.name}: accel mean NIS {run.nis["accel"]:.2f} outside [{lo:.2f}, {hi:.2f}]'
+    """The tilt measurement: neither over- nor under-confident over the whole run."""
+    _within(run, 'accel', 3)
+
+
+def test_inclinometer_roll_nis_within_chi_square_bounds_on_the_ten_minute_run():
+    """The inclinometer's roll, read with its 0.24 s lag: inside the interval over 600 s
+    (on the 120 s run it sits at the lower edge: 24 effective samples)."""
+    _within(accuracy.replay('field'), 'can_roll', 1)
 
 
 def test_no_input_is_overconfident(run):
-    """No input's time-averaged NIS above the 99 % chi-square bound (the filter never claims to
-    know better than its sensors show). The gyro and the CAN inputs sit below the interval: the
-    defaults are conservative there (rate process noise sized for a rollover's roll-rate steps)."""
+    """No input's time-averaged NIS above the 95 % chi-square bound (the filter never claims to
+    know better than its sensors show). The gyro, CAN pitch and CAN speed sit below the
+    interval: the rate process noise and the wheel-slip noise are still conservative there."""
     for name, dim in (('gyro', 3), ('accel', 3), ('can_roll', 1), ('can_pitch', 1), ('can_speed', 1)):
         _, hi = _bounds(run, dim)
         assert run.nis[name] <= hi, f'{run.name}: {name} mean NIS {run.nis[name]:.2f} > {hi:.2f}'

@@ -17,9 +17,12 @@ class FilterConfig:
     """All tunables of ``RollFilter``, SI units; defaults suit a tractor IMU at 100-400 Hz.
 
     Process noise (continuous white-noise power spectral densities):
-      ``roll_accel_psd`` / ``pitch_accel_psd`` (rad²/s³, driving p and q; 10 lets the rate
-      change by ~0.2 rad/s in a 5 ms step without being gated, so the gyro dominates p),
-      ``yaw_accel_psd`` (r), ``long_accel_std`` (m/s², stationary 1-sigma of v̇, also its
+      ``roll_accel_psd`` / ``pitch_accel_psd`` (rad²/s³, driving p and q; 2 lets the rate
+      change by ~0.1 rad/s in a 5 ms step without being gated, so the gyro dominates p),
+      ``yaw_accel_psd`` (r); on top of them the motion's own share, ``rate_adaptive_tau_s``
+      (s, time constant of the gyro innovation variance that raises the rate PSDs while the
+      rates change fast: bumps, mud, a tip; 0 disables) and ``rate_adaptive_clip`` (rad/s, one
+      sample's innovation counts at most this much), ``long_accel_std`` (m/s², stationary 1-sigma of v̇, also its
       initial 1-sigma) and ``long_accel_tau_s`` (s, its Gauss-Markov time constant): without
       a CAN speed, v̇ and pitch are told apart only by this prior (f_x = v̇ - g·sinθ), so a
       short τ lets the average f_x pin the pitch; ``gyro_bias_psd``
@@ -37,6 +40,9 @@ class FilterConfig:
     CAN models: ``can_slope_compensated`` (False: the inclinometer is accelerometer-based and
       reads the tilt of the specific force, turn and acceleration included; True: it reads the
       Euler roll/pitch itself); wheel slip (a wheel-based speed = ground speed + slip):
+      ``can_slope_lag_s`` (s, the inclinometer's low-pass time constant plus its latency: it
+      reads the tilt that long ago; 0.2 s filter + 40 ms latency by default, set it from the
+      sensor's datasheet; 0 = an instantaneous sensor);
       ``wheel_slip_std`` (m/s, stationary 1-sigma of the slip, also its initial one) and
       ``wheel_slip_tau_s`` (s, its Gauss-Markov time constant), ``wheel_slip_turn_gain``
       (1-sigma of extra wheel-speed noise per m/s² of |v·r|, s) and ``wheel_slip_slope_gain``
@@ -56,9 +62,9 @@ class FilterConfig:
       frame) or ``mount_matrix`` (3x3 ``R_base_imu``; when given, ``mount_rpy`` must stay 0).
     """
 
-    roll_accel_psd: float = 10.0
-    pitch_accel_psd: float = 10.0
-    yaw_accel_psd: float = 2.0
+    roll_accel_psd: float = 2.0
+    pitch_accel_psd: float = 2.0
+    yaw_accel_psd: float = 0.5
     long_accel_std: float = 0.5
     long_accel_tau_s: float = 1.0
     gyro_bias_psd: float = 1e-7
@@ -66,7 +72,7 @@ class FilterConfig:
     gyro_noise_std: float = 0.005
     accel_noise_std: float = 0.05
     accel_model_noise_std: float = 0.5
-    can_angle_std: float = math.radians(1.0)
+    can_angle_std: float = math.radians(0.8)
     can_speed_std: float = 0.1
 
     initial_tilt_std: float = math.radians(3.0)
@@ -88,6 +94,9 @@ class FilterConfig:
     slip_report_m_s: float = 0.3
     accel_adaptive_tau_s: float = 2.0
     accel_adaptive_clip: float = 10.0
+    rate_adaptive_tau_s: float = 0.5
+    rate_adaptive_clip: float = 1.0
+    can_slope_lag_s: float = 0.24
 
     gyro_saturation: float = 35.0
     accel_saturation: float = 16.0 * 9.80665
@@ -117,6 +126,7 @@ class FilterConfig:
                     'wheel_slip_std', 'wheel_slip_tau_s', 'slip_report_m_s')
         non_negative = ('accel_noise_std', 'can_max_lead_s', 'wheel_slip_turn_gain', 'wheel_slip_slope_gain',
                         'accel_adaptive_tau_s', 'accel_adaptive_clip',
+                        'rate_adaptive_tau_s', 'rate_adaptive_clip', 'can_slope_lag_s',
                         'can_max_lag_s', 'speed_init_max_age_s')
         for name in positive + non_negative:
             value = getattr(self, name)

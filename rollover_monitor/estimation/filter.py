@@ -446,6 +446,8 @@ class RollFilter:
             self._last_imu = stamp
             z_g, z_a = gyro.reshape(3, 1), accel.reshape(3, 1)
             hx_g, H_g = self._gyro_model()
+            if use_g:
+                self._adapt_rate_noise(z_g - hx_g, H_g, r_gyro, dt_ns * 1e-9)
             g_ok, g_nis, g_note = (self._gate('gyro', z_g - hx_g, H_g, r_gyro) if use_g
                                    else (False, 0.0, ''))
             hx_a, H_a = self._accel_model()
@@ -611,7 +613,8 @@ class RollFilter:
         self._consecutive = dict.fromkeys(_RECOVERY_STATES, 0)
         for k in GATED_INPUTS:
             self.counters[f'{k}_streak'] = 0
-        self._accel_y2 = None
+        self._adaptive: dict = {}           # running innovation mean/mean square per input
+        self._rate_psd_extra = np.zeros(3)  # angular-acceleration PSD from the motion (p, q, r)
         self._last_fy = math.nan
         self._ekf.x = np.zeros((N_STATES, 1))
         self._ekf.P = np.eye(N_STATES)
@@ -731,6 +734,17 @@ class RollFilter:
                 self._q_cache.clear()
             self._q_cache[dt] = Q
 
+        extra = self._rate_psd_extra
+        if extra.any():                    # the motion's share of the rate noise (adaptive)
+            Q = Q.copy()
+            d2, d3 = dt * dt / 2.0, dt ** 3 / 3.0
+            for k, (i_ang, i_rate) in enumerate(((I_ROLL, I_P), (I_PITCH, I_Q), (None, I_R))):
+                psd = float(extra[k])
+                Q[i_rate, i_rate] += psd * dt
+                if i_ang is not None:
+                    Q[i_ang, i_ang] += psd * d3
+                    Q[i_ang, i_rate] += psd * d2
+                    Q[i_rate, i_ang] += psd * d2
         ekf.next_x = xn
         ekf.F = F
         ekf.Q = Q
@@ -800,18 +814,45 @@ class RollFilter:
         uncertainty and R already explain, is added to R's diagonal. A variance, not a mean
         square: vibration is zero-mean and inflates R; a lasting disagreement (a wrong tilt, a
         sensor fault) is a mean and stays for the gate."""
-        tau = self._cfg.accel_adaptive_tau_s
+        cfg = self._cfg
+        return self._adapt_noise('accel', y, H, R, dt, cfg.accel_adaptive_tau_s, cfg.accel_adaptive_clip)
+
+    def _adapt_rate_noise(self, y: np.ndarray, H: np.ndarray, R: np.ndarray, dt: float) -> None:
+        """Angular-acceleration PSD from the motion (covariance matching on the gyro): the
+        exponential variance (``rate_adaptive_tau_s``) of the gyro innovation per axis, each
+        sample clipped at ``rate_adaptive_clip`` rad/s, less what R and the fixed process noise
+        explain, divided by the step, is added to the rate PSDs of the next predictions. Calm
+        driving keeps the small fixed PSDs (the filter smooths the gyro); a bump, a mud patch, a
+        tip raise them for as long as the rates change that fast (the filter follows the gyro)."""
+        tau = self._cfg.rate_adaptive_tau_s
+        if tau <= 0.0 or dt <= 0.0:
+            return
+        clip = self._cfg.rate_adaptive_clip
+        y1 = np.clip(y[:, 0], -clip, clip)
+        alpha = min(1.0, dt / tau)
+        stats = self._adaptive.get('rate')
+        if stats is None:
+            stats = self._adaptive['rate'] = [np.zeros(3), np.diag(R).copy()]
+        m1, m2 = stats
+        m1 += alpha * (y1 - m1)
+        m2 += alpha * (y1 * y1 - m2)
+        var = m2 - m1 ** 2
+        explained = np.diag(H @ self._ekf.P @ H.T) + np.diag(R) - self._rate_psd_extra * dt
+        self._rate_psd_extra = np.maximum(var - explained, 0.0) / dt
+
+    def _adapt_noise(self, name: str, y: np.ndarray, H: np.ndarray, R: np.ndarray, dt: float,
+                     tau: float, clip: float) -> np.ndarray:
         if tau <= 0.0:
             return R
-        clip = self._cfg.accel_adaptive_clip
         y1 = np.clip(y[:, 0], -clip, clip)
         alpha = min(1.0, max(dt, 0.0) / tau)
-        if self._accel_y2 is None:
-            self._accel_y1 = np.zeros(3)
-            self._accel_y2 = np.diag(R).copy()
-        self._accel_y1 += alpha * (y1 - self._accel_y1)
-        self._accel_y2 += alpha * (y1 * y1 - self._accel_y2)
-        var = self._accel_y2 - self._accel_y1 ** 2
+        stats = self._adaptive.get(name)
+        if stats is None:
+            stats = self._adaptive[name] = [np.zeros(3), np.diag(R).copy()]
+        m1, m2 = stats
+        m1 += alpha * (y1 - m1)
+        m2 += alpha * (y1 * y1 - m2)
+        var = m2 - m1 ** 2
         explained = np.diag(H @ self._ekf.P @ H.T) + np.diag(R)
         extra = np.maximum(var - explained, 0.0)
         return R + np.diag(extra)
@@ -825,19 +866,24 @@ class RollFilter:
             if self._cfg.can_slope_compensated:
                 idx = I_ROLL if quantity == 'roll' else I_PITCH
                 h[0, idx] = 1.0
-                return x[idx:idx + 1].copy(), h, r
-            f, Hf = self._accel_model()           # the inclinometer reads the specific force's tilt
-            fx, fy, fz = (float(v) for v in f[:, 0])
-            if quantity == 'roll':
-                d2 = fy * fy + fz * fz
-                value = math.atan2(fy, fz)
-                grad = np.array([0.0, fz / d2, -fy / d2])
+                value = float(x[idx, 0])
             else:
-                n = math.hypot(fy, fz)
-                d2 = fx * fx + n * n
-                value = math.atan2(-fx, n)
-                grad = np.array([-n / d2, fx * fy / (n * d2), fx * fz / (n * d2)])
-            return np.array([[value]]), (grad @ Hf).reshape(1, N_STATES), r
+                f, Hf = self._accel_model()       # the inclinometer reads the specific force's tilt
+                fx, fy, fz = (float(v) for v in f[:, 0])
+                if quantity == 'roll':
+                    d2 = fy * fy + fz * fz
+                    value = math.atan2(fy, fz)
+                    grad = np.array([0.0, fz / d2, -fy / d2])
+                else:
+                    n = math.hypot(fy, fz)
+                    d2 = fx * fx + n * n
+                    value = math.atan2(-fx, n)
+                    grad = np.array([-n / d2, fx * fy / (n * d2), fx * fz / (n * d2)])
+                h = (grad @ Hf).reshape(1, N_STATES)
+            lag = self._cfg.can_slope_lag_s
+            if lag > 0.0:                          # the sensor's low-pass: it reads ~lag s late
+                value, h = self._lagged(quantity, value, h, lag)
+            return np.array([[value]]), h, r
         h[0, I_V] = 1.0
         if quantity == 'wheel_speed':
             h[0, I_S] = 1.0                        # wheel speed = ground speed + slip
@@ -845,6 +891,29 @@ class RollFilter:
             r = r + self._slip_noise(v)
             return np.array([[v + slip]]), h, r
         return x[I_V:I_V + 1].copy(), h, r
+
+    def _lagged(self, quantity: str, value: float, h: np.ndarray,
+                lag: float) -> tuple[float, np.ndarray]:
+        """An inclinometer's low-pass (time constant plus latency ``lag``) makes it read the tilt
+        ``lag`` s ago: to first order ``z = h(x) - lag·(Euler rate)``, the Euler rate of the
+        state (φ̇ or θ̇, ZYX kinematics; its slope in the angles is left out of H)."""
+        x = self._ekf.x
+        phi, theta = float(x[I_ROLL, 0]), float(x[I_PITCH, 0])
+        q, r = float(x[I_Q, 0]), float(x[I_R, 0])
+        sphi, cphi = math.sin(phi), math.cos(phi)
+        h = h.copy()
+        if quantity == 'roll':
+            cth = math.cos(theta)
+            tth = math.sin(theta) / math.copysign(max(abs(cth), _MIN_COS_PITCH), cth)
+            rate = float(x[I_P, 0]) + tth * (q * sphi + r * cphi)
+            h[0, I_P] -= lag
+            h[0, I_Q] -= lag * tth * sphi
+            h[0, I_R] -= lag * tth * cphi
+        else:
+            rate = q * cphi - r * sphi
+            h[0, I_Q] -= lag * cphi
+            h[0, I_R] += lag * sphi
+        return value - lag * rate, h
 
     def _slip_noise(self, v: float) -> np.ndarray:
         """Extra wheel-speed variance where slip is expected: a turn (|v r|) and a slope."""
