@@ -104,7 +104,7 @@ rollover_monitor:
       # CAN slope sensor noise (rad) [1e-06 .. 1] [read-only]
       can_angle_std: 0.013962634015954637
       # CAN speed noise (m/s) [1e-06 .. 10] [read-only]
-      can_speed_std: 0.1
+      can_speed_std: 0.02
       # gyro reading at or beyond this is saturated (rad/s) [0.1 .. 100] [read-only]
       gyro_saturation: 35.0
       # accelerometer reading at or beyond this is saturated (m/s^2) [1 .. 2000] [read-only]

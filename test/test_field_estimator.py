@@ -95,6 +95,11 @@ def test_accelerometer_nis_time_average_within_chi_square_bounds(run):
     _within(run, 'accel', 3)
 
 
+def test_wheel_speed_nis_time_average_within_chi_square_bounds(run):
+    """The wheel-based speed with its slip state: neither over- nor under-confident."""
+    _within(run, 'can_speed', 1)
+
+
 def test_inclinometer_roll_nis_within_chi_square_bounds_on_the_ten_minute_run():
     """The inclinometer's roll, read with its 0.24 s lag: inside the interval over 600 s
     (on the 120 s run it sits at the lower edge: 24 effective samples)."""
@@ -103,8 +108,8 @@ def test_inclinometer_roll_nis_within_chi_square_bounds_on_the_ten_minute_run():
 
 def test_no_input_is_overconfident(run):
     """No input's time-averaged NIS above the 95 % chi-square bound (the filter never claims to
-    know better than its sensors show). The gyro, CAN pitch and CAN speed sit below the
-    interval: the rate process noise and the wheel-slip noise are still conservative there."""
+    know better than its sensors show). The gyro and the CAN pitch sit below the interval: the
+    rate process noise and the forward-acceleration prior are still conservative there."""
     for name, dim in (('gyro', 3), ('accel', 3), ('can_roll', 1), ('can_pitch', 1), ('can_speed', 1)):
         _, hi = _bounds(run, dim)
         assert run.nis[name] <= hi, f'{run.name}: {name} mean NIS {run.nis[name]:.2f} > {hi:.2f}'
@@ -192,3 +197,20 @@ def test_wheel_spin_is_taken_by_the_slip_and_reported_without_saw_tooth():
     assert speeds.min() > 2.8 and speeds.max() < 5.0         # never beyond the wheel speed
     assert speeds[200] < 4.0             # one second into the spin: mostly slip (slip time constant 1 s)
     assert np.sum(np.diff(speeds) < -0.05) == 0              # no saw-tooth (no drop > 5 cm/s per sample)
+
+
+@pytest.mark.parametrize('name', ['fieldwork_roll_a', 'fieldwork_roll_b'])
+def test_scenario_field_work_rollover_estimate_within_5_deg_until_the_point_of_no_return(name):
+    """The warning-quality recordings (validation/mujoco_scenarios, same engine and sensors):
+    field work on the 25 deg hill that ends in a fast uphill turn and a rollover. Up to the
+    labelled point of no return, the fused roll and pitch stay within 5 deg of the engine's
+    truth (the warning rests on them)."""
+    import json
+    bags = ROOT / 'bags' / 'scenarios'
+    label = json.loads((bags / f'{name}.label.json').read_text())
+    run = accuracy.replay(name, bags=bags)
+    keep = (run.t_s >= accuracy.SETTLE_S) & (run.t_s <= label['pnr_time_s'])
+    for key in ('roll', 'pitch'):
+        err = np.degrees(getattr(run, key)[keep] - run.truth_at(key)[keep])
+        worst = float(np.max(np.abs(err)))
+        assert worst <= MAX_LIMIT_DEG, f'{name}: {key} {worst:.2f} deg off before the PNR'

@@ -73,7 +73,7 @@ class FilterConfig:
     accel_noise_std: float = 0.05
     accel_model_noise_std: float = 0.5
     can_angle_std: float = math.radians(0.8)
-    can_speed_std: float = 0.1
+    can_speed_std: float = 0.02
 
     initial_tilt_std: float = math.radians(3.0)
     initial_gyro_bias_std: float = 0.03
@@ -89,8 +89,8 @@ class FilterConfig:
     can_slope_compensated: bool = False
     wheel_slip_std: float = 0.2
     wheel_slip_tau_s: float = 1.0
-    wheel_slip_turn_gain: float = 0.1
-    wheel_slip_slope_gain: float = 0.05
+    wheel_slip_turn_gain: float = 0.02
+    wheel_slip_slope_gain: float = 0.015
     slip_report_m_s: float = 0.3
     accel_adaptive_tau_s: float = 2.0
     accel_adaptive_clip: float = 10.0

@@ -148,8 +148,8 @@ _VAR_CAP = _STD_CAP ** 2
 _RECOVERY_STATES = {
     'gyro': (I_P, I_Q, I_R),
     'accel': (I_ROLL, I_PITCH, I_A),
-    'can_roll': (I_ROLL,),
-    'can_pitch': (I_PITCH,),
+    'can_roll': (I_ROLL, I_V),
+    'can_pitch': (I_PITCH, I_A),
     'can_speed': (I_V, I_S),
 }
 _MIN_COS_PITCH = 1e-3
