@@ -27,13 +27,16 @@ roll = right side down, positive pitch = nose down, r > 0 = turning left.
 Process model (continuous time; discretised per step of at most ``max_predict_step_s``)::
 
     φ̇ = p + tanθ·(q·sinφ + r·cosφ)        θ̇ = q·cosφ - r·sinφ        (ZYX Euler kinematics)
-    ṗ, q̇, ṙ = white noise (PSDs roll/pitch/yaw_accel_psd)             (rate random walks)
+    ṗ, q̇, ṙ = white noise (PSDs roll/pitch/yaw_accel_psd + the motion's share)   (rate random walks)
     v̇ = a,  ȧ = -a/τ + white noise (PSD 2σ²/τ: σ = long_accel_std, τ = long_accel_tau_s)
     ḃ = white noise (gyro_bias_psd)                                   (bias random walks)
     ṡ = -s/τ_s + white noise (PSD 2σ_s²/τ_s: wheel_slip_std, wheel_slip_tau_s)
 
 The (φ, p), (θ, q) and (v, a) pairs get the standard white-noise-acceleration Q blocks
 ``S·[[dt³/3, dt²/2], [dt²/2, dt]]``.
+The motion's share of the rate PSDs is covariance matching on the gyro: the running
+variance of the gyro innovation (``rate_adaptive_tau_s``) less what R and the fixed PSDs
+explain, per step; it is zero in calm driving and follows bumps, mud and a tip.
 
 Measurement models
 ------------------
@@ -54,7 +57,9 @@ Measurement models
   inclinometer reads the tilt of the specific force, ``z_roll = atan2(f_y, f_z)``,
   ``z_pitch = atan2(-f_x, hypot(f_y, f_z))`` with f from the accelerometer model above (so a
   turn's push and a forward acceleration are part of what it reads, as they are on the
-  machine); with ``can_slope_compensated=True``: ``z = φ`` or ``z = θ``.
+  machine); with ``can_slope_compensated=True``: ``z = φ`` or ``z = θ``.  Either reading lags
+  by ``can_slope_lag_s`` (the sensor's low-pass plus latency): ``z = h(x) - lag·φ̇`` (or θ̇),
+  the Euler rate of the state, to first order.
 * CAN speed: a wheel-based speed (``quantity='wheel_speed'``) is ``z = v + s``, with extra
   noise where slip is expected (1-sigma ``wheel_slip_turn_gain·|v·r| +
   wheel_slip_slope_gain·|v|·sin(|φ|+|θ|)``); a ground (radar) speed or a plain ``'speed'``
@@ -91,7 +96,8 @@ Timing, gating, validation
   ``<input>_gate_recovery`` consecutive rejections (0 = never) the next one is fused
   (``['<input>_gate_recovered']``): for a scalar (CAN) input the covariance of the states it
   observes is scaled just enough that it passes the gate (covariance matching; a wheel speed
-  opens the slip state, not the ground speed), for the gyro and the accelerometer those states
+  opens the slip state, not the ground speed; an inclinometer roll opens roll and speed, its
+  pitch pitch and forward acceleration: the turn push and v̇ are part of what it reads), for the gyro and the accelerometer those states
   are re-inflated.  Defaults: gyro 1 (one glitch is dropped, a real roll-rate step costs one
   sample), accelerometer 200 (a rollover's own tipping accelerations must not pull the tilt
   for a second), CAN speed 10, CAN roll/pitch 20 (2 s at 10 Hz).
