@@ -209,8 +209,8 @@ def test_scenario_field_work_rollover_estimate_within_5_deg_until_the_point_of_n
     bags = ROOT / 'bags' / 'scenarios'
     label = json.loads((bags / f'{name}.label.json').read_text())
     run = accuracy.replay(name, bags=bags)
-    keep = (run.t_s >= accuracy.SETTLE_S) & (run.t_s <= label['pnr_time_s'])
+    assert run.until_s == label['pnr_time_s']
     for key in ('roll', 'pitch'):
-        err = np.degrees(getattr(run, key)[keep] - run.truth_at(key)[keep])
+        err = run.errors_deg(key)                  # after the first 5 s, up to the PNR
         worst = float(np.max(np.abs(err)))
         assert worst <= MAX_LIMIT_DEG, f'{name}: {key} {worst:.2f} deg off before the PNR'

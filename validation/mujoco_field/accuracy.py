@@ -1,6 +1,7 @@
 """Replay a field recording through the monitor core and compare its estimate with the truth.
 
     .venv/bin/python validation/mujoco_field/accuracy.py [field|short ...] [--plot docs/img/field_estimate.png]
+    .venv/bin/python validation/mujoco_field/accuracy.py fieldwork_roll_a --bags bags/scenarios
 
 The bag's /imu/data and the candump log's J1939 frames (decoded by the project's decoder) are
 merged by stamp and given to ``rollover_monitor.monitor.Monitor`` with the default parameters of
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import heapq
+import json
 import math
 import sys
 from dataclasses import dataclass, field
@@ -52,13 +54,14 @@ class Run:
     counters: dict
     nis: dict = field(default_factory=dict)
     monitor: Monitor | None = None
+    until_s: float = math.inf      # errors up to here (a labelled recording's point of no return)
 
     def truth_at(self, key):
         return np.interp(self.t_s, self.truth['t_s'], self.truth[key])
 
     def errors_deg(self, key):
         est = getattr(self, key)
-        keep = self.t_s >= SETTLE_S
+        keep = (self.t_s >= SETTLE_S) & (self.t_s <= self.until_s)
         return np.degrees(est[keep] - self.truth_at(key)[keep])
 
     def figures(self) -> dict:
@@ -67,7 +70,7 @@ class Run:
             e = self.errors_deg(key)
             out[f'{key}_rms_deg'] = float(np.sqrt(np.mean(e ** 2)))
             out[f'{key}_max_deg'] = float(np.max(np.abs(e)))
-        keep = self.t_s >= SETTLE_S
+        keep = (self.t_s >= SETTLE_S) & (self.t_s <= self.until_s)
         out['speed_rms_m_s'] = float(np.sqrt(np.mean((self.speed[keep] - self.truth_at('speed')[keep]) ** 2)))
         lv = self.level[keep]
         out['max_level'] = Level(int(lv.max())).name
@@ -140,8 +143,13 @@ def replay(name: str, bags: Path = BAGS, probe=None) -> Run:
     truth['t_s'] = truth['t_s'] - (t0 - truth_t0) * 1e-9
     f = mon.filter
     nis = dict(getattr(f, 'nis_means', lambda: {})())
+    until = math.inf
+    label = bags / f'{name}.label.json'
+    if label.is_file():                      # a scenario recording: errors up to its PNR
+        pnr = json.loads(label.read_text()).get('pnr_time_s')
+        until = math.inf if pnr is None else float(pnr)
     return Run(name, np.asarray(t), np.asarray(roll), np.asarray(pitch), np.asarray(speed),
-               np.asarray(level), truth, dict(f.counters), nis, mon)
+               np.asarray(level), truth, dict(f.counters), nis, mon, until)
 
 
 def plot(runs, path: Path) -> Path:
@@ -175,10 +183,12 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     p.add_argument('names', nargs='*', default=['field', 'short'])
     p.add_argument('--plot', type=Path, help='write estimate-vs-truth plot here')
+    p.add_argument('--bags', type=Path, default=BAGS, help='directory of the recordings (default bags/field; '
+                   'bags/scenarios for the warning-quality set: errors up to a labelled point of no return)')
     a = p.parse_args(argv)
     runs = []
     for name in a.names:
-        run = replay(name)
+        run = replay(name, a.bags)
         runs.append(run)
         fig = run.figures()
         print(f'{name}: ' + ', '.join(f'{k} {v:.2f}' if isinstance(v, float) else f'{k} {v}' for k, v in fig.items()))
