@@ -101,8 +101,10 @@ rollover_monitor:
       accel_noise_std: 0.05
       # accelerometer model noise: vibration, lever arm (m/s^2) [1e-06 .. 20] [read-only]
       accel_model_noise_std: 0.5
-      # CAN slope sensor noise (rad) [1e-06 .. 1] [read-only]
-      can_angle_std: 0.013962634015954637
+      # CAN slope sensor roll noise (rad) [1e-06 .. 1] [read-only]
+      can_angle_std: 0.020943951023931952
+      # CAN slope sensor pitch noise (rad) [1e-06 .. 1] [read-only]
+      can_pitch_std: 0.013962634015954637
       # CAN speed noise (m/s) [1e-06 .. 10] [read-only]
       can_speed_std: 0.02
       # gyro reading at or beyond this is saturated (rad/s) [0.1 .. 100] [read-only]
@@ -128,7 +130,7 @@ rollover_monitor:
       # accelerometer rejections in a row before it is re-admitted (0: never) [read-only]
       accel_gate_recovery: 200
       # CAN roll rejections in a row before it is re-admitted (0: never) [read-only]
-      can_roll_gate_recovery: 20
+      can_roll_gate_recovery: 40
       # CAN pitch rejections in a row before it is re-admitted (0: never) [read-only]
       can_pitch_gate_recovery: 20
       # CAN speed rejections in a row before it is re-admitted (0: never) [read-only]

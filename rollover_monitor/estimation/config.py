@@ -17,8 +17,8 @@ class FilterConfig:
     """All tunables of ``RollFilter``, SI units; defaults suit a tractor IMU at 100-400 Hz.
 
     Process noise (continuous white-noise power spectral densities):
-      ``roll_accel_psd`` / ``pitch_accel_psd`` (rad²/s³, driving p and q; 2 lets the rate
-      change by ~0.1 rad/s in a 5 ms step without being gated, so the gyro dominates p),
+      ``roll_accel_psd`` / ``pitch_accel_psd`` (rad²/s³, driving p and q; 0.02 is the calm
+      field motion's, measured from the gyro at 0.1 s scales),
       ``yaw_accel_psd`` (r); on top of them the motion's own share, ``rate_adaptive_tau_s``
       (s, time constant of the gyro innovation variance that raises the rate PSDs while the
       rates change fast: bumps, mud, a tip; 0 disables) and ``rate_adaptive_clip`` (rad/s, one
@@ -31,7 +31,9 @@ class FilterConfig:
     Measurement noise (1-sigma):
       ``gyro_noise_std`` (rad/s) and ``accel_noise_std`` (m/s²) are used when a sample has no
       covariance; ``accel_model_noise_std`` (m/s²) is always added (vibration, lever arm,
-      sideslip); ``can_angle_std`` (rad), ``can_speed_std`` (m/s) when a CAN value has no variance.
+      sideslip); ``can_angle_std`` (rad: the inclinometer's roll, the turn push it reads is
+      mis-modelled by sideslip and lever arm) and ``can_pitch_std`` (rad, its pitch),
+      ``can_speed_std`` (m/s) when a CAN value has no variance.
     Initial 1-sigma: ``initial_tilt_std`` (rad), ``initial_gyro_bias_std`` (rad/s),
       ``initial_speed_std`` (m/s, when no recent CAN speed).
     Gate: ``gate_probability`` (chi-square quantile, 1.0 disables), ``*_gate_recovery``
@@ -62,9 +64,9 @@ class FilterConfig:
       frame) or ``mount_matrix`` (3x3 ``R_base_imu``; when given, ``mount_rpy`` must stay 0).
     """
 
-    roll_accel_psd: float = 2.0
-    pitch_accel_psd: float = 2.0
-    yaw_accel_psd: float = 0.5
+    roll_accel_psd: float = 0.02
+    pitch_accel_psd: float = 0.02
+    yaw_accel_psd: float = 0.01
     long_accel_std: float = 0.5
     long_accel_tau_s: float = 1.0
     gyro_bias_psd: float = 1e-7
@@ -72,7 +74,8 @@ class FilterConfig:
     gyro_noise_std: float = 0.005
     accel_noise_std: float = 0.05
     accel_model_noise_std: float = 0.5
-    can_angle_std: float = math.radians(0.8)
+    can_angle_std: float = math.radians(1.2)
+    can_pitch_std: float = math.radians(0.8)
     can_speed_std: float = 0.02
 
     initial_tilt_std: float = math.radians(3.0)
@@ -82,7 +85,7 @@ class FilterConfig:
     gate_probability: float = 0.999
     gyro_gate_recovery: int = 1
     accel_gate_recovery: int = 200
-    can_roll_gate_recovery: int = 20
+    can_roll_gate_recovery: int = 40
     can_pitch_gate_recovery: int = 20
     can_speed_gate_recovery: int = 10
 
@@ -117,7 +120,7 @@ class FilterConfig:
 
     def __post_init__(self) -> None:
         """Check every field; raise ``ConfigError`` naming the first bad one."""
-        positive = ('gyro_noise_std', 'accel_model_noise_std', 'can_angle_std', 'can_speed_std',
+        positive = ('gyro_noise_std', 'accel_model_noise_std', 'can_angle_std', 'can_pitch_std', 'can_speed_std',
                     'initial_tilt_std', 'initial_gyro_bias_std', 'initial_speed_std',
                     'gyro_saturation', 'accel_saturation',
                     'max_can_angle', 'max_can_speed', 'init_accel_tolerance', 'max_gap_s',

@@ -100,7 +100,7 @@ Timing, gating, validation
   pitch pitch and forward acceleration: the turn push and v̇ are part of what it reads), for the gyro and the accelerometer those states
   are re-inflated.  Defaults: gyro 1 (one glitch is dropped, a real roll-rate step costs one
   sample), accelerometer 200 (a rollover's own tipping accelerations must not pull the tilt
-  for a second), CAN speed 10, CAN roll/pitch 20 (2 s at 10 Hz).
+  for a second), CAN speed 10, CAN roll 40, CAN pitch 20 (4 s and 2 s at 10 Hz).
 * Streaks and consistency (stable names): ``counters['<input>_streak']`` (consecutive
   rejections now), ``['<input>_max_streak']`` (longest), ``['wheel_slip_samples']`` (wheel
   speeds fused with |s| > ``slip_report_m_s``); ``nis_means()`` (time-averaged NIS per gated
@@ -126,6 +126,7 @@ from typing import Any, Optional
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
+from scipy.optimize import brentq
 from scipy.stats import chi2
 
 from rollover_monitor.estimation.config import FilterConfig
@@ -310,7 +311,7 @@ class RollFilter:
             'can_roll': cfg.can_roll_gate_recovery, 'can_pitch': cfg.can_pitch_gate_recovery,
             'can_speed': cfg.can_speed_gate_recovery,
         }
-        self._scalar_var = {'roll': cfg.can_angle_std ** 2, 'pitch': cfg.can_angle_std ** 2,
+        self._scalar_var = {'roll': cfg.can_angle_std ** 2, 'pitch': cfg.can_pitch_std ** 2,
                             'speed': cfg.can_speed_std ** 2, 'wheel_speed': cfg.can_speed_std ** 2,
                             'ground_speed': cfg.can_speed_std ** 2}
         self._nis_sum = dict.fromkeys(GATED_INPUTS, 0.0)
@@ -958,6 +959,8 @@ class RollFilter:
             return False, nis, f'{name} gated (NIS {nis:.1f} > {threshold:.1f})'
         if y.shape[0] == 1:
             self._inflate_to_admit(states or _RECOVERY_STATES[name], y, H, R, threshold, S)
+        elif name == 'gyro':
+            self._scale_to_admit(_RECOVERY_STATES[name], y, H, R, threshold)
         else:
             self._inflate(_RECOVERY_STATES[name])
         self._innov.clear()                # P changed: the update needs the new S
@@ -1020,6 +1023,29 @@ class RollFilter:
         s = np.ones(N_STATES)
         for i in states:
             s[i] = k
+        self._ekf.P = P * s[:, None] * s[None, :]
+
+    def _scale_to_admit(self, states: tuple, y: np.ndarray, H: np.ndarray, R: np.ndarray,
+                        threshold: float) -> None:
+        """Scale the covariance of ``states`` by the least k >= 1 (congruence, correlations
+        kept) with which this vector innovation passes the gate (covariance matching): a rate
+        step larger than the motion's noise so far is taken as it is, without re-initialising
+        the rates. Re-initialises them (``_inflate``) only if no k up to 1e6 is enough."""
+        P = self._ekf.P
+        s = np.ones(N_STATES)
+
+        def excess(log_k: float) -> float:
+            s[list(states)] = math.exp(log_k)
+            S = H @ (P * s[:, None] * s[None, :]) @ H.T + R
+            return float((y.T @ np.linalg.solve(S, y))[0, 0]) - threshold
+
+        top = math.log(1e3)                 # k up to 1e3: the variance up to 1e6 times
+        if excess(top) > 0.0:
+            self._inflate(states)
+            return
+        log_k = brentq(excess, 0.0, top, xtol=1e-3)
+        s[:] = 1.0
+        s[list(states)] = math.exp(log_k) * 1.001   # just inside the gate
         self._ekf.P = P * s[:, None] * s[None, :]
 
     def _inflate(self, states: tuple) -> None:
