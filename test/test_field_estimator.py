@@ -85,34 +85,16 @@ def _bounds(run, dim):
     return chi2.ppf(0.025, dim * n_eff) / n_eff, chi2.ppf(0.975, dim * n_eff) / n_eff
 
 
-def _within(run, name, dim):
+INPUT_DIMS = (('gyro', 3), ('accel', 3), ('can_roll', 1), ('can_pitch', 1), ('can_speed', 1))
+
+
+@pytest.mark.parametrize('name,dim', INPUT_DIMS)
+def test_nis_time_average_within_chi_square_bounds(run, name, dim):
+    """Every measurement: the time-averaged NIS inside the two-sided 95 % interval, so the
+    filter over the whole run neither claims to know better than its sensors show nor wastes
+    them (a NIS far below its dimension is a filter that over-states its noises)."""
     lo, hi = _bounds(run, dim)
     assert lo <= run.nis[name] <= hi, f'{run.name}: {name} mean NIS {run.nis[name]:.2f} outside [{lo:.2f}, {hi:.2f}]'
-
-
-def test_accelerometer_nis_time_average_within_chi_square_bounds(run):
-    """The tilt measurement: neither over- nor under-confident over the whole run."""
-    _within(run, 'accel', 3)
-
-
-def test_wheel_speed_nis_time_average_within_chi_square_bounds(run):
-    """The wheel-based speed with its slip state: neither over- nor under-confident."""
-    _within(run, 'can_speed', 1)
-
-
-def test_inclinometer_roll_nis_within_chi_square_bounds_on_the_ten_minute_run():
-    """The inclinometer's roll, read with its 0.24 s lag: inside the interval over 600 s
-    (on the 120 s run it sits at the lower edge: 24 effective samples)."""
-    _within(accuracy.replay('field'), 'can_roll', 1)
-
-
-def test_no_input_is_overconfident(run):
-    """No input's time-averaged NIS above the 95 % chi-square bound (the filter never claims to
-    know better than its sensors show). The gyro and the CAN pitch sit below the interval: the
-    rate process noise and the forward-acceleration prior are still conservative there."""
-    for name, dim in (('gyro', 3), ('accel', 3), ('can_roll', 1), ('can_pitch', 1), ('can_speed', 1)):
-        _, hi = _bounds(run, dim)
-        assert run.nis[name] <= hi, f'{run.name}: {name} mean NIS {run.nis[name]:.2f} > {hi:.2f}'
 
 
 def test_heading_sweep_on_a_slope_gives_a_finite_time_to_rollover():
