@@ -97,7 +97,7 @@ class FilterConfig:
     slip_report_m_s: float = 0.3
     accel_adaptive_tau_s: float = 2.0
     accel_adaptive_clip: float = 10.0
-    rate_adaptive_tau_s: float = 0.5
+    rate_adaptive_tau_s: float = 0.2
     rate_adaptive_clip: float = 1.0
     can_slope_lag_s: float = 0.24
 
