@@ -77,25 +77,24 @@ def test_every_gate_reports_streaks_and_recovers(run):
 
 
 def _bounds(run, dim):
-    # the samples are not independent (vibration, the inclinometer's low-pass, slip lasts
-    # seconds): the interval is taken for an effective count of one sample per 5 s
+    """Two-sided 95 % chi-square interval of a time-averaged NIS of dimension ``dim``:
+    chi2.ppf(0.025 / 0.975, dim * n) / n. The samples are not independent (vibration, the
+    inclinometer's low-pass, a slip lasts seconds), so n is an effective count of one
+    independent sample per 5 s, not the number of samples."""
     n_eff = int(run.t_s[-1] / 5.0)
-    return chi2.ppf(0.005, dim * n_eff) / n_eff, chi2.ppf(0.995, dim * n_eff) / n_eff
+    return chi2.ppf(0.025, dim * n_eff) / n_eff, chi2.ppf(0.975, dim * n_eff) / n_eff
 
 
-def test_accelerometer_nis_time_average_within_chi_square_bounds(run):
-    """The tilt measurement: time-averaged NIS inside the two-sided 99 % chi-square interval."""
-    lo, hi = _bounds(run, 3)
-    assert lo <= run.nis['accel'] <= hi, f'{run.name}: accel mean NIS {run.nis["accel"]:.2f} outside [{lo:.2f}, {hi:.2f}]'
+INPUT_DIMS = (('gyro', 3), ('accel', 3), ('can_roll', 1), ('can_pitch', 1), ('can_speed', 1))
 
 
-def test_no_input_is_overconfident(run):
-    """No input's time-averaged NIS above the 99 % chi-square bound (the filter never claims to
-    know better than its sensors show). The gyro and the CAN inputs sit below the interval: the
-    defaults are conservative there (rate process noise sized for a rollover's roll-rate steps)."""
-    for name, dim in (('gyro', 3), ('accel', 3), ('can_roll', 1), ('can_pitch', 1), ('can_speed', 1)):
-        _, hi = _bounds(run, dim)
-        assert run.nis[name] <= hi, f'{run.name}: {name} mean NIS {run.nis[name]:.2f} > {hi:.2f}'
+@pytest.mark.parametrize('name,dim', INPUT_DIMS)
+def test_nis_time_average_within_chi_square_bounds(run, name, dim):
+    """Every measurement: the time-averaged NIS inside the two-sided 95 % interval, so the
+    filter over the whole run neither claims to know better than its sensors show nor wastes
+    them (a NIS far below its dimension is a filter that over-states its noises)."""
+    lo, hi = _bounds(run, dim)
+    assert lo <= run.nis[name] <= hi, f'{run.name}: {name} mean NIS {run.nis[name]:.2f} outside [{lo:.2f}, {hi:.2f}]'
 
 
 def test_heading_sweep_on_a_slope_gives_a_finite_time_to_rollover():
@@ -180,3 +179,20 @@ def test_wheel_spin_is_taken_by_the_slip_and_reported_without_saw_tooth():
     assert speeds.min() > 2.8 and speeds.max() < 5.0         # never beyond the wheel speed
     assert speeds[200] < 4.0             # one second into the spin: mostly slip (slip time constant 1 s)
     assert np.sum(np.diff(speeds) < -0.05) == 0              # no saw-tooth (no drop > 5 cm/s per sample)
+
+
+@pytest.mark.parametrize('name', ['fieldwork_roll_a', 'fieldwork_roll_b'])
+def test_scenario_field_work_rollover_estimate_within_5_deg_until_the_point_of_no_return(name):
+    """The warning-quality recordings (validation/mujoco_scenarios, same engine and sensors):
+    field work on the 25 deg hill that ends in a fast uphill turn and a rollover. Up to the
+    labelled point of no return, the fused roll and pitch stay within 5 deg of the engine's
+    truth (the warning rests on them)."""
+    import json
+    bags = ROOT / 'bags' / 'scenarios'
+    label = json.loads((bags / f'{name}.label.json').read_text())
+    run = accuracy.replay(name, bags=bags)
+    assert run.until_s == label['pnr_time_s']
+    for key in ('roll', 'pitch'):
+        err = run.errors_deg(key)                  # after the first 5 s, up to the PNR
+        worst = float(np.max(np.abs(err)))
+        assert worst <= MAX_LIMIT_DEG, f'{name}: {key} {worst:.2f} deg off before the PNR'

@@ -28,13 +28,16 @@ roll = right side down, positive pitch = nose down, r > 0 = turning left.
 Process model (continuous time; discretised per step of at most ``max_predict_step_s``)::
 
     φ̇ = p + tanθ·(q·sinφ + r·cosφ)        θ̇ = q·cosφ - r·sinφ        (ZYX Euler kinematics)
-    ṗ, q̇, ṙ = white noise (PSDs roll/pitch/yaw_accel_psd)             (rate random walks)
+    ṗ, q̇, ṙ = white noise (PSDs roll/pitch/yaw_accel_psd + the motion's share)   (rate random walks)
     v̇ = a,  ȧ = -a/τ + white noise (PSD 2σ²/τ: σ = long_accel_std, τ = long_accel_tau_s)
     ḃ = white noise (gyro_bias_psd)                                   (bias random walks)
     ṡ = -s/τ_s + white noise (PSD 2σ_s²/τ_s: wheel_slip_std, wheel_slip_tau_s)
 
 The (φ, p), (θ, q) and (v, a) pairs get the standard white-noise-acceleration Q blocks
 ``S·[[dt³/3, dt²/2], [dt²/2, dt]]``.
+The motion's share of the rate PSDs is covariance matching on the gyro: the running
+variance of the gyro innovation (``rate_adaptive_tau_s``) less what R and the fixed PSDs
+explain, per step; it is zero in calm driving and follows bumps, mud and a tip.
 
 Measurement models
 ------------------
@@ -55,7 +58,9 @@ Measurement models
   inclinometer reads the tilt of the specific force, ``z_roll = atan2(f_y, f_z)``,
   ``z_pitch = atan2(-f_x, hypot(f_y, f_z))`` with f from the accelerometer model above (so a
   turn's push and a forward acceleration are part of what it reads, as they are on the
-  machine); with ``can_slope_compensated=True``: ``z = φ`` or ``z = θ``.
+  machine); with ``can_slope_compensated=True``: ``z = φ`` or ``z = θ``.  Either reading lags
+  by ``can_slope_lag_s`` (the sensor's low-pass plus latency): ``z = h(x) - lag·φ̇`` (or θ̇),
+  the Euler rate of the state, to first order.
 * CAN speed: a wheel-based speed (``quantity='wheel_speed'``) is ``z = v + s``, with extra
   noise where slip is expected (1-sigma ``wheel_slip_turn_gain·|v·r| +
   wheel_slip_slope_gain·|v|·sin(|φ|+|θ|)``); a ground (radar) speed or a plain ``'speed'``
@@ -92,10 +97,11 @@ Timing, gating, validation
   ``<input>_gate_recovery`` consecutive rejections (0 = never) the next one is fused
   (``['<input>_gate_recovered']``): for a scalar (CAN) input the covariance of the states it
   observes is scaled just enough that it passes the gate (covariance matching; a wheel speed
-  opens the slip state, not the ground speed), for the gyro and the accelerometer those states
+  opens the slip state, not the ground speed; an inclinometer roll opens roll and speed, its
+  pitch pitch and forward acceleration: the turn push and v̇ are part of what it reads), for the gyro and the accelerometer those states
   are re-inflated.  Defaults: gyro 1 (one glitch is dropped, a real roll-rate step costs one
   sample), accelerometer 200 (a rollover's own tipping accelerations must not pull the tilt
-  for a second), CAN speed 10, CAN roll/pitch 20 (2 s at 10 Hz).
+  for a second), CAN speed 10, CAN roll 40, CAN pitch 20 (4 s and 2 s at 10 Hz).
 * Streaks and consistency (stable names): ``counters['<input>_streak']`` (consecutive
   rejections now), ``['<input>_max_streak']`` (longest), ``['wheel_slip_samples']`` (wheel
   speeds fused with |s| > ``slip_report_m_s``); ``nis_means()`` (time-averaged NIS per gated
@@ -121,6 +127,7 @@ from typing import Any, Optional
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
+from scipy.optimize import brentq
 from scipy.stats import chi2
 
 from rollover_monitor.estimation import kernel
@@ -150,8 +157,8 @@ _VAR_CAP = _STD_CAP ** 2
 _RECOVERY_STATES = {
     'gyro': (I_P, I_Q, I_R),
     'accel': (I_ROLL, I_PITCH, I_A),
-    'can_roll': (I_ROLL,),
-    'can_pitch': (I_PITCH,),
+    'can_roll': (I_ROLL, I_V),
+    'can_pitch': (I_PITCH, I_A),
     'can_speed': (I_V, I_S),
 }
 _MIN_COS_PITCH = 1e-3
@@ -306,7 +313,7 @@ class RollFilter:
             'can_roll': cfg.can_roll_gate_recovery, 'can_pitch': cfg.can_pitch_gate_recovery,
             'can_speed': cfg.can_speed_gate_recovery,
         }
-        self._scalar_var = {'roll': cfg.can_angle_std ** 2, 'pitch': cfg.can_angle_std ** 2,
+        self._scalar_var = {'roll': cfg.can_angle_std ** 2, 'pitch': cfg.can_pitch_std ** 2,
                             'speed': cfg.can_speed_std ** 2, 'wheel_speed': cfg.can_speed_std ** 2,
                             'ground_speed': cfg.can_speed_std ** 2}
         self._nis_sum = dict.fromkeys(GATED_INPUTS, 0.0)
@@ -449,6 +456,8 @@ class RollFilter:
             self._last_imu = stamp
             z_g, z_a = gyro.reshape(3, 1), accel.reshape(3, 1)
             hx_g, H_g = self._gyro_model()
+            if use_g:
+                self._adapt_rate_noise(z_g - hx_g, H_g, r_gyro, dt_ns * 1e-9)
             g_ok, g_nis, g_note = (self._gate('gyro', z_g - hx_g, H_g, r_gyro) if use_g
                                    else (False, 0.0, ''))
             hx_a, H_a = self._accel_model()
@@ -623,7 +632,8 @@ class RollFilter:
         self._consecutive = dict.fromkeys(_RECOVERY_STATES, 0)
         for k in GATED_INPUTS:
             self.counters[f'{k}_streak'] = 0
-        self._accel_y2 = None
+        self._adaptive: dict = {}           # running innovation mean/mean square per input
+        self._rate_psd_extra = np.zeros(3)  # angular-acceleration PSD from the motion (p, q, r)
         self._last_fy = math.nan
         self._ekf.x = np.zeros((N_STATES, 1))
         self._ekf.P = np.eye(N_STATES)
@@ -745,6 +755,17 @@ class RollFilter:
                 self._q_cache.clear()
             self._q_cache[dt] = Q
 
+        extra = self._rate_psd_extra
+        if extra.any():                    # the motion's share of the rate noise (adaptive)
+            Q = Q.copy()
+            d2, d3 = dt * dt / 2.0, dt ** 3 / 3.0
+            for k, (i_ang, i_rate) in enumerate(((I_ROLL, I_P), (I_PITCH, I_Q), (None, I_R))):
+                psd = float(extra[k])
+                Q[i_rate, i_rate] += psd * dt
+                if i_ang is not None:
+                    Q[i_ang, i_ang] += psd * d3
+                    Q[i_ang, i_rate] += psd * d2
+                    Q[i_rate, i_ang] += psd * d2
         if not self.reference_update:
             ekf.x = xn
             ekf.P = kernel.predict_covariance(ekf.P, F, Q, _VAR_CAP)
@@ -818,21 +839,51 @@ class RollFilter:
         uncertainty and R already explain, is added to R's diagonal. A variance, not a mean
         square: vibration is zero-mean and inflates R; a lasting disagreement (a wrong tilt, a
         sensor fault) is a mean and stays for the gate."""
-        tau = self._cfg.accel_adaptive_tau_s
+        cfg = self._cfg
+        return self._adapt_noise('accel', y, H, R, dt, cfg.accel_adaptive_tau_s, cfg.accel_adaptive_clip)
+
+    def _adapt_rate_noise(self, y: np.ndarray, H: np.ndarray, R: np.ndarray, dt: float) -> None:
+        """Angular-acceleration PSD from the motion (covariance matching on the gyro): the
+        exponential variance (``rate_adaptive_tau_s``) of the gyro innovation per axis, each
+        sample clipped at ``rate_adaptive_clip`` rad/s, less what R and the fixed process noise
+        explain, divided by the step, is added to the rate PSDs of the next predictions. Calm
+        driving keeps the small fixed PSDs (the filter smooths the gyro); a bump, a mud patch, a
+        tip raise them for as long as the rates change that fast (the filter follows the gyro)."""
+        tau = self._cfg.rate_adaptive_tau_s
+        if tau <= 0.0 or dt <= 0.0:
+            return
+        clip = self._cfg.rate_adaptive_clip
+        y1 = np.clip(y[:, 0], -clip, clip)
+        alpha = min(1.0, dt / tau)
+        stats = self._adaptive.get('rate')
+        if stats is None:
+            stats = self._adaptive['rate'] = [np.zeros(3), np.diag(R).copy()]
+        m1, m2 = stats
+        m1 += alpha * (y1 - m1)
+        m2 += alpha * (y1 * y1 - m2)
+        var = m2 - m1 ** 2
+        explained = self._projected_variance(H) + np.diag(R) - self._rate_psd_extra * dt
+        self._rate_psd_extra = np.maximum(var - explained, 0.0) / dt
+
+    def _projected_variance(self, H: np.ndarray) -> np.ndarray:
+        """diag(H P Hᵀ): the state's uncertainty seen by a measurement."""
+        P = self._ekf.P
+        return np.diag(H @ P @ H.T) if self.reference_update else kernel.projected_variance(P, H)
+
+    def _adapt_noise(self, name: str, y: np.ndarray, H: np.ndarray, R: np.ndarray, dt: float,
+                     tau: float, clip: float) -> np.ndarray:
         if tau <= 0.0:
             return R
-        clip = self._cfg.accel_adaptive_clip
         y1 = np.clip(y[:, 0], -clip, clip)
         alpha = min(1.0, max(dt, 0.0) / tau)
-        if self._accel_y2 is None:
-            self._accel_y1 = np.zeros(3)
-            self._accel_y2 = np.diag(R).copy()
-        self._accel_y1 += alpha * (y1 - self._accel_y1)
-        self._accel_y2 += alpha * (y1 * y1 - self._accel_y2)
-        var = self._accel_y2 - self._accel_y1 ** 2
-        P = self._ekf.P
-        hph = np.diag(H @ P @ H.T) if self.reference_update else kernel.projected_variance(P, H)
-        explained = hph + R.diagonal()
+        stats = self._adaptive.get(name)
+        if stats is None:
+            stats = self._adaptive[name] = [np.zeros(3), np.diag(R).copy()]
+        m1, m2 = stats
+        m1 += alpha * (y1 - m1)
+        m2 += alpha * (y1 * y1 - m2)
+        var = m2 - m1 ** 2
+        explained = self._projected_variance(H) + R.diagonal()
         extra = np.maximum(var - explained, 0.0)
         return R + np.diag(extra)
 
@@ -845,19 +896,24 @@ class RollFilter:
             if self._cfg.can_slope_compensated:
                 idx = I_ROLL if quantity == 'roll' else I_PITCH
                 h[0, idx] = 1.0
-                return x[idx:idx + 1].copy(), h, r
-            f, Hf = self._accel_model()           # the inclinometer reads the specific force's tilt
-            fx, fy, fz = (float(v) for v in f[:, 0])
-            if quantity == 'roll':
-                d2 = fy * fy + fz * fz
-                value = math.atan2(fy, fz)
-                grad = np.array([0.0, fz / d2, -fy / d2])
+                value = float(x[idx, 0])
             else:
-                n = math.hypot(fy, fz)
-                d2 = fx * fx + n * n
-                value = math.atan2(-fx, n)
-                grad = np.array([-n / d2, fx * fy / (n * d2), fx * fz / (n * d2)])
-            return np.array([[value]]), (grad @ Hf).reshape(1, N_STATES), r
+                f, Hf = self._accel_model()       # the inclinometer reads the specific force's tilt
+                fx, fy, fz = (float(v) for v in f[:, 0])
+                if quantity == 'roll':
+                    d2 = fy * fy + fz * fz
+                    value = math.atan2(fy, fz)
+                    grad = np.array([0.0, fz / d2, -fy / d2])
+                else:
+                    n = math.hypot(fy, fz)
+                    d2 = fx * fx + n * n
+                    value = math.atan2(-fx, n)
+                    grad = np.array([-n / d2, fx * fy / (n * d2), fx * fz / (n * d2)])
+                h = (grad @ Hf).reshape(1, N_STATES)
+            lag = self._cfg.can_slope_lag_s
+            if lag > 0.0:                          # the sensor's low-pass: it reads ~lag s late
+                value, h = self._lagged(quantity, value, h, lag)
+            return np.array([[value]]), h, r
         h[0, I_V] = 1.0
         if quantity == 'wheel_speed':
             h[0, I_S] = 1.0                        # wheel speed = ground speed + slip
@@ -865,6 +921,29 @@ class RollFilter:
             r = r + self._slip_noise(v)
             return np.array([[v + slip]]), h, r
         return x[I_V:I_V + 1].copy(), h, r
+
+    def _lagged(self, quantity: str, value: float, h: np.ndarray,
+                lag: float) -> tuple[float, np.ndarray]:
+        """An inclinometer's low-pass (time constant plus latency ``lag``) makes it read the tilt
+        ``lag`` s ago: to first order ``z = h(x) - lag·(Euler rate)``, the Euler rate of the
+        state (φ̇ or θ̇, ZYX kinematics; its slope in the angles is left out of H)."""
+        x = self._ekf.x
+        phi, theta = float(x[I_ROLL, 0]), float(x[I_PITCH, 0])
+        q, r = float(x[I_Q, 0]), float(x[I_R, 0])
+        sphi, cphi = math.sin(phi), math.cos(phi)
+        h = h.copy()
+        if quantity == 'roll':
+            cth = math.cos(theta)
+            tth = math.sin(theta) / math.copysign(max(abs(cth), _MIN_COS_PITCH), cth)
+            rate = float(x[I_P, 0]) + tth * (q * sphi + r * cphi)
+            h[0, I_P] -= lag
+            h[0, I_Q] -= lag * tth * sphi
+            h[0, I_R] -= lag * tth * cphi
+        else:
+            rate = q * cphi - r * sphi
+            h[0, I_Q] -= lag * cphi
+            h[0, I_R] += lag * sphi
+        return value - lag * rate, h
 
     def _slip_noise(self, v: float) -> np.ndarray:
         """Extra wheel-speed variance where slip is expected: a turn (|v r|) and a slope."""
@@ -906,6 +985,8 @@ class RollFilter:
             return False, nis, f'{name} gated (NIS {nis:.1f} > {threshold:.1f})'
         if y.shape[0] == 1:
             self._inflate_to_admit(states or _RECOVERY_STATES[name], y, H, R, threshold, S)
+        elif name == 'gyro':
+            self._scale_to_admit(_RECOVERY_STATES[name], y, H, R, threshold)
         else:
             self._inflate(_RECOVERY_STATES[name])
         self._innov.clear()                # P changed: the update needs the new S
@@ -965,6 +1046,29 @@ class RollFilter:
         s = np.ones(N_STATES)
         for i in states:
             s[i] = k
+        self._ekf.P = P * s[:, None] * s[None, :]
+
+    def _scale_to_admit(self, states: tuple, y: np.ndarray, H: np.ndarray, R: np.ndarray,
+                        threshold: float) -> None:
+        """Scale the covariance of ``states`` by the least k >= 1 (congruence, correlations
+        kept) with which this vector innovation passes the gate (covariance matching): a rate
+        step larger than the motion's noise so far is taken as it is, without re-initialising
+        the rates. Re-initialises them (``_inflate``) only if no k up to 1e6 is enough."""
+        P = self._ekf.P
+        s = np.ones(N_STATES)
+
+        def excess(log_k: float) -> float:
+            s[list(states)] = math.exp(log_k)
+            S = H @ (P * s[:, None] * s[None, :]) @ H.T + R
+            return float((y.T @ np.linalg.solve(S, y))[0, 0]) - threshold
+
+        top = math.log(1e3)                 # k up to 1e3: the variance up to 1e6 times
+        if excess(top) > 0.0:
+            self._inflate(states)
+            return
+        log_k = brentq(excess, 0.0, top, xtol=1e-3)
+        s[:] = 1.0
+        s[list(states)] = math.exp(log_k) * 1.001   # just inside the gate
         self._ekf.P = P * s[:, None] * s[None, :]
 
     def _inflate(self, states: tuple) -> None:
