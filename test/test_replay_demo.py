@@ -88,7 +88,7 @@ def test_make_demo_replay_tells_the_story(tmp_path, capsys):
     def levels_between(a, b):
         return {to for t, _f, to in ch if a <= t < b}
 
-    # the turn at speed on the slope: CAUTION at 18 deg of margin; with 13 deg left and the yaw rate
+    # the turn at speed on the slope: CAUTION at 18 deg of margin; with 13-14 deg left and the yaw rate
     # still rising, the predicted point of no return raises WARNING (a forecast never raises
     # DANGER: the driver may still ease the turn); then back
     assert levels_between(22, 30) == {'CAUTION', 'WARNING', 'OK'}
