@@ -29,7 +29,7 @@ import numpy as np  # noqa: E402
 from rollover_monitor import conversions  # noqa: E402
 from rollover_monitor.estimation.filter import RollFilter  # noqa: E402
 from rollover_monitor.estimation.samples import ImuSample, ScalarMeasurement  # noqa: E402
-from rollover_monitor.monitor import Monitor  # noqa: E402
+from rollover_monitor.monitor import Monitor, risk_inputs  # noqa: E402
 from rollover_monitor.paths import default_tractor_file  # noqa: E402
 from rollover_monitor.risk.assess import RiskAssessor  # noqa: E402
 from rollover_monitor.risk.confirm import Confirm  # noqa: E402
@@ -98,16 +98,19 @@ def bench_filter(settings, imu, speed):
     return t, ests
 
 
+def _risk_steps(ests):
+    """(stamp, RiskAssessor.assess arguments) of each initialised estimate, as the monitor feeds them."""
+    return [(e.stamp_ns, risk_inputs(e)) for e in ests if e.initialised]
+
+
 def bench_risk(tractor, settings, ests):
-    ra = RiskAssessor(tractor, settings.thresholds, settings.advice)
+    ra = RiskAssessor.from_settings(tractor, settings)
     t = []
     pc = time.perf_counter_ns
-    for e in ests:
-        if not e.initialised:
-            continue
-        rate = e.roll_angle_rate if math.isfinite(e.roll_angle_rate) else e.roll_rate
+    for stamp, k in _risk_steps(ests):
         a = pc()
-        ra.assess(e.stamp_ns, e.roll, rate, e.speed, e.yaw_rate, pitch=e.pitch, pitch_rate=e.pitch_rate)
+        ra.assess(stamp, k['roll'], k['roll_rate'], k['speed'], k['yaw_rate'], pitch=k['pitch'],
+                  pitch_rate=k['pitch_rate'])
         t.append(pc() - a)
     return t
 
@@ -118,12 +121,9 @@ def bench_predict(tractor, settings, ests):
     pr = Predictor(TipAxis.from_tractor(tractor), settings.prediction)
     t, t_pnr = [], []
     pc = time.perf_counter_ns
-    for e in ests:
-        if not e.initialised:
-            continue
-        rate = e.roll_angle_rate if math.isfinite(e.roll_angle_rate) else e.roll_rate
+    for stamp, k in _risk_steps(ests):
         a = pc()
-        p = pr.update(e.stamp_ns, e.roll, rate, e.speed, e.yaw_rate)
+        p = pr.update(stamp, k['roll'], k['roll_rate'], k['speed'], k['yaw_rate'])
         dt = pc() - a
         t.append(dt)
         if math.isfinite(p.time_to_pnr_s):

@@ -178,3 +178,22 @@ def test_bad_params_file_stops_the_start_with_a_named_error(tmp_path, content, e
     assert res.returncode == 2
     assert expect in res.stdout + res.stderr
     assert 'Traceback' not in res.stdout + res.stderr
+
+
+@pytest.mark.parametrize('param', [p for p in PARAMS if p.lo is not None], ids=lambda p: p.name)
+def test_every_ranged_param_out_of_range_is_refused_naming_it(param, tmp_path):
+    """Above its range, below it, or NaN: the params file is refused with an error naming the field
+    (the same check the node applies to a params file and to a runtime change)."""
+    from rollover_monitor.settings import SettingsError
+    span = max(abs(param.hi - param.lo), 1.0)
+    for bad in (param.hi + span, param.lo - span, '.nan'):
+        head, _, leaf = param.name.rpartition('.')
+        body = f'{leaf}: {bad}' if not head else '\n'.join(
+            ['  ' * (i + 2) + part + ':' for i, part in enumerate(head.split('.'))]
+            + ['  ' * (len(head.split('.')) + 2) + f'{leaf}: {bad}'])
+        text = 'rollover_monitor:\n  ros__parameters:\n' + (body if head else '    ' + body) + '\n'
+        path = tmp_path / 'bad.yaml'
+        path.write_text(text)
+        with pytest.raises(SettingsError) as err:
+            load_params_file(path)
+        assert err.value.name == param.name, (text, str(err.value))
