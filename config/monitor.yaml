@@ -90,6 +90,10 @@ rollover_monitor:
       brake_decel: 2.4516625
       # tilt kept from the model tipping angle for model error (deg) [0 .. 30] [read-only]
       axis_margin_deg: 5.0
+      # how long the trends of yaw rate and speed are extrapolated ahead (s) [0 .. 10] [read-only]
+      trend_hold_s: 1.0
+      # tightest turn the machine steers, as the largest yaw rate per speed (1/m) [0.01 .. 5] [read-only]
+      max_curvature: 0.45
       # largest change of the side slope per metre along the path the prediction extrapolates (deg/m) [0 .. 90] [read-only]
       max_slope_change_deg_m: 1.5
     warning:

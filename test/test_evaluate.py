@@ -163,3 +163,25 @@ def test_risk_over_recorded_estimates_is_what_the_monitor_published():
     tr = assess_log(log, RiskAssessor.from_settings(tractor, settings), 0)
     assert max(published) >= 2                          # the run reaches WARNING: a real comparison
     assert tr.level.tolist() == published
+
+
+NEAR_LIMIT_TURNS = ('turn_limit_a', 'turn_limit_b', 'turn_limit_c', 'turn_limit_d')
+
+
+def test_no_warning_in_brisk_uphill_turns_near_the_limit(tmp_path):
+    # The fast_turn manoeuvre (uphill, 4.5 m radius, on 12-14 deg) at 4.9-5.1 m/s instead of
+    # 6.5-7.0: the engine's tractor stays on its four wheels. Extrapolating the turn-in's yaw-rate
+    # trend 1.5 s ahead (the earlier default) forecast a point of no return in these turns and
+    # raised WARNING; the monitor as scored (config/warning_quality.yaml) must stay below WARNING
+    # on all four, and still warn before the PNR of the turn that is too fast.
+    rc = cli.main(['evaluate', str(SCENARIOS), '--only', *NEAR_LIMIT_TURNS, DANGEROUS_REC,
+                   '--params', str(ROOT / 'config' / 'warning_quality.yaml'), '--out', str(tmp_path)])
+    assert rc == 0
+    result = json.loads((tmp_path / 'evaluation.json').read_text())
+    assert all(result['recordings'][name]['kind'] == 'benign' for name in NEAR_LIMIT_TURNS)
+    levels = result['methods']['monitor_levels']
+    (_, tune), = levels['curve_tune']          # turn_limit_a and _c
+    (_, test), = levels['curve_test']          # turn_limit_b and _d, and fast_turn_b
+    assert tune['false_alarms'] == 0 and tune['benign_hours'] > 0
+    assert test['false_alarms'] == 0 and test['benign_hours'] > 0
+    assert test['dangerous'] == 1 and test['share_before_pnr'] == 1.0

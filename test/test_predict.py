@@ -78,11 +78,14 @@ def test_turn_too_fast_on_a_slope(predictor):
 
 
 def test_tightening_turn_is_seen_ahead(predictor):
-    # The yaw rate grows steadily: the PNR is ahead, not now.
+    # The yaw rate grows steadily: the PNR is ahead, not now. It ends at 0.85 of what tips the
+    # machine, growing 0.85 / 4 = 0.21 of it per second; that trend, held trend_hold_s = 1 s
+    # ahead, takes it to 1.06 of it.
+    assert PredictionSettings().trend_hold_s == 1.0
     roll = math.radians(15.0)
     need = G * math.cos(roll) * math.tan(math.radians(LIMIT_DEG)) - G * math.sin(roll)
     v = 5.0
-    r_end = 0.8 * need / v
+    r_end = 0.85 * need / v
     p = feed(predictor, 4.0, lambda t: roll, v, lambda t: r_end * t / 4.0)
     assert 0.0 < p.time_to_pnr_s < 3.0
 

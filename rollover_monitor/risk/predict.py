@@ -49,7 +49,7 @@ class PredictionSettings:
     axis_margin_deg: float = 5.0         # tilt kept from the model's tipping angle (model error)
     slope_tau_s: float = 1.0             # low-pass of the roll angle that is taken as the slope
     trend_tau_s: float = 0.5             # low-pass of the yaw-rate and speed trends
-    trend_hold_s: float = 1.5            # trends are extrapolated at most this long
+    trend_hold_s: float = 1.0            # trends are extrapolated at most this long
     max_curvature: float = 0.45          # 1/m, tightest turn the machine steers
     roll_hold_s: float = 0.0             # the roll rate beyond the slope trend goes on this long
     max_slope_change_deg_m: float = 1.5  # deg per metre: the ground's change along the path is taken at most this

@@ -144,6 +144,19 @@ BENIGN = [
     Scenario('stone_right', 'benign', 'stone', 126, 45,
              Terrain((0.0,), (20.0,), features=(Feature('stone', x0=40, y=-0.555, r=0.16),)),
              _line(140, 2.0)),
+    # Near the limit, and benign: the slower counterparts of the hazards (the fast_turn manoeuvre at
+    # 5.4-5.7 m/s instead of 6.5-7.0, on four wheels; contour work at 32-33 deg, 9-10 deg from the
+    # engine tractor's tipping slope; a slope that steepens to 32-33 deg and stays there).
+    Scenario('turn_limit_a', 'benign', 'turn_limit', 131, 30, _flat(12), _turn(5.0, 4.5, 120)),
+    Scenario('turn_limit_b', 'benign', 'turn_limit', 132, 30, _flat(13), _turn(5.0, 4.5, 120)),
+    Scenario('turn_limit_c', 'benign', 'turn_limit', 133, 30, _flat(14), _turn(4.9, 4.5, 120)),
+    Scenario('turn_limit_d', 'benign', 'turn_limit', 134, 30, _flat(12), _turn(5.1, 4.5, 120)),
+    Scenario('contour_steep_a', 'benign', 'contour_steep', 105, 50, _flat(32), _line(140, 3.0, weave=1.5, waves=3)),
+    Scenario('contour_steep_b', 'benign', 'contour_steep', 106, 60, _flat(33), _line(140, 2.2, weave=0.5, waves=1)),
+    Scenario('steep_patch_a', 'benign', 'steep_patch', 141, 80, Terrain((0.0, 15.0, 75.0), (10.0, 10.0, 33.0)),
+             _line(150, 2.0)),
+    Scenario('steep_patch_b', 'benign', 'steep_patch', 142, 65, Terrain((0.0, 20.0, 70.0), (12.0, 12.0, 32.0)),
+             _line(150, 2.6)),
 ] + [Scenario(f'fieldwork_{k}', 'benign', 'fieldwork', 200 + k, 610, None, _hill(200 + k)) for k in range(6)]
 
 DANGEROUS = [

@@ -45,7 +45,7 @@ def spec_of(s: catalogue.Scenario) -> str:
     slope_world = () if s.terrain is None else (world.SMOOTH_PASSES, world.ROUGH_GAIN, world.GROUND_SOLREF, world.CELL, world.STONE_OUT,
                                                 engine.BRAKE_DECEL, engine.ROLLED_DEG, pnr.BISECTIONS)
     text = repr((s.name, s.kind, s.seed, s.duration_s, s.terrain, s.hazard, *slope_world,
-                 s.route().arrays()[0].round(3).tolist()))
+                 *(a.round(3).tolist() for a in s.route().arrays()[:2])))      # the path and its speeds
     return hashlib.sha1(text.encode()).hexdigest()[:12]
 
 

@@ -5,42 +5,87 @@ rosbag2_bagfile_information:
     scenario.generator: validation/mujoco_scenarios/generate.py --only 
       steepening_a
   duration:
-    nanoseconds: 52999702704
+    nanoseconds: 53238835168
   files:
   - duration:
-      nanoseconds: 52999702704
-    message_count: 12177
+      nanoseconds: 53238835168
+    message_count: 12232
     path: steepening_a.mcap
     starting_time:
-      nanoseconds_since_epoch: 1760000000005868325
-  message_count: 12177
+      nanoseconds_since_epoch: 1760000000006481202
+  message_count: 12232
   relative_file_paths:
   - steepening_a.mcap
   ros_distro: rosbags
   starting_time:
-    nanoseconds_since_epoch: 1760000000005868325
+    nanoseconds_since_epoch: 1760000000006481202
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 10601
+  - message_count: 10649
     topic_metadata:
       name: /imu/data
-      offered_qos_profiles: []
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 0
+          sec: 0
+        depth: 5
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 0
+          sec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 0
+          sec: 0
+        reliability: best_effort
       serialization_format: cdr
       type: sensor_msgs/msg/Imu
       type_description_hash: 
         RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b
-  - message_count: 526
+  - message_count: 528
     topic_metadata:
       name: /can/slope
-      offered_qos_profiles: []
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 0
+          sec: 0
+        depth: 5
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 0
+          sec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 0
+          sec: 0
+        reliability: best_effort
       serialization_format: cdr
       type: geometry_msgs/msg/Vector3Stamped
       type_description_hash: 
         RIHS01_d4829622288cbb443886e7ea94ea5671a3b1be6bab4ad04224432a65f7d7887a
-  - message_count: 1050
+  - message_count: 1055
     topic_metadata:
       name: /can/wheel_speed
-      offered_qos_profiles: []
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 0
+          sec: 0
+        depth: 5
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 0
+          sec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 0
+          sec: 0
+        reliability: best_effort
       serialization_format: cdr
       type: geometry_msgs/msg/TwistStamped
       type_description_hash: 

@@ -24,7 +24,22 @@ rosbag2_bagfile_information:
   - message_count: 14438
     topic_metadata:
       name: /imu/data
-      offered_qos_profiles: []
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 0
+          sec: 0
+        depth: 5
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 0
+          sec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 0
+          sec: 0
+        reliability: best_effort
       serialization_format: cdr
       type: sensor_msgs/msg/Imu
       type_description_hash: 
@@ -32,7 +47,22 @@ rosbag2_bagfile_information:
   - message_count: 717
     topic_metadata:
       name: /can/slope
-      offered_qos_profiles: []
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 0
+          sec: 0
+        depth: 5
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 0
+          sec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 0
+          sec: 0
+        reliability: best_effort
       serialization_format: cdr
       type: geometry_msgs/msg/Vector3Stamped
       type_description_hash: 
@@ -40,7 +70,22 @@ rosbag2_bagfile_information:
   - message_count: 1434
     topic_metadata:
       name: /can/wheel_speed
-      offered_qos_profiles: []
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 0
+          sec: 0
+        depth: 5
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 0
+          sec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 0
+          sec: 0
+        reliability: best_effort
       serialization_format: cdr
       type: geometry_msgs/msg/TwistStamped
       type_description_hash: 
