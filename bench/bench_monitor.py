@@ -84,8 +84,9 @@ def bench_monitor(tractor, settings, imu, speed):
     return t_imu, t_cpu, t_speed, outs, mon
 
 
-def bench_filter(settings, imu, speed):
+def bench_filter(settings, imu, speed, compiled_step=True):
     f = RollFilter(settings.filter)
+    f.compiled_step = compiled_step
     t, ests = [], []
     pc = time.perf_counter_ns
     for s, m in zip(imu, speed):
@@ -95,6 +96,7 @@ def bench_filter(settings, imu, speed):
         f.update_imu(s)
         t.append(pc() - a)
         ests.append(f.state())
+    bench_filter.last = f
     return t, ests
 
 
@@ -185,6 +187,8 @@ def main(argv=None) -> int:
     load_before = os.getloadavg()
     t_mon, t_cpu, t_speed, outs, mon = bench_monitor(tractor, settings, imu, speed)
     t_filt, ests = bench_filter(settings, imu, speed)
+    filt = bench_filter.last
+    t_filt_py, _ = bench_filter(settings, imu, speed, compiled_step=False)
     t_risk = bench_risk(tractor, settings, ests)
     t_pred, t_pred_pnr = bench_predict(tractor, settings, ests)
     t_conf = bench_confirm(settings, ests)
@@ -198,13 +202,15 @@ def main(argv=None) -> int:
     print(f'python {platform.python_version()}, {platform.machine()}, {os.cpu_count()} cores, numpy {np.__version__}; '
           f'load average {load_before[0]:.2f} before, {load[0]:.2f} after (1 min); '
           f'levels seen: {levels}; imu rejected: {mon.counts()["imu"]["rejected"]}; '
-          f'predictor runs in the monitor: {mon.risk.schedule.runs} of {len(t_mon)} IMU steps')
+          f'predictor runs in the monitor: {mon.risk.schedule.runs} of {len(t_mon)} IMU steps; '
+          f'compiled model steps: {filt.compiled_steps} of {filt.counters["imu_accepted"]} fused samples')
     print()
     print('| step | calls | p50 µs | p99 µs | max µs | mean µs |')
     print('|---|---:|---:|---:|---:|---:|')
     rows = [('Monitor.update_imu (filter + risk + level)', t_mon),
             ('Monitor.update_imu, thread CPU time (without preemption)', t_cpu),
             ('  RollFilter.update_imu (EKF predict + gyro/accel update)', t_filt),
+            ('  RollFilter.update_imu, Python model around the kernel (compiled_step False, same run)', t_filt_py),
             ('  RiskAssessor.assess (margins, TTR, ROPS energy, prediction, level)', t_risk),
             ('    Predictor.update (point-of-no-return look-ahead, 3 s)', t_pred),
             ('    Predictor.update with a PNR in the horizon (+ safe-speed bisection)', t_pred_pnr or [0]),

@@ -1,17 +1,19 @@
 """The filter's compiled step (estimation/kernel.py: predict covariance, gate, Joseph update, the
-innovation covariance computed once) gives what filterpy's ExtendedKalmanFilter predict and update
+innovation covariance computed once; estimation/imu_step.py: the model's usual IMU step in one
+call) gives what filterpy's ExtendedKalmanFilter predict and update
 give with numpy (``reference_update``), within 1e-9, on the demo recording, the short field
 recording and the synthetic tip recording: every IMU sample and CAN value, state and covariance after each; and on
 a drive whose sensors disagree: the accelerometer gated (its noise adapting), gate recoveries of
 the gyro (re-initialised states), the wheel speed (opening the slip state) and the CAN roll
-(inflated to admit it)."""
+(inflated to admit it). The compiled IMU step gives what the Python model gives around the same
+kernel within 1e-12, on the same inputs."""
 import math
 
 import numpy as np
 import pytest
 
 from rollover_monitor import conversions
-from rollover_monitor.estimation import kernel
+from rollover_monitor.estimation import imu_step, kernel
 from rollover_monitor.estimation.filter import RollFilter
 from rollover_monitor.estimation.samples import ImuSample, ScalarMeasurement
 from rollover_monitor.recordings import synthetic
@@ -50,18 +52,18 @@ def disagreeing_inputs():
 RECORDINGS = {'demo': ROOT / 'bags' / 'demo', 'field_short': ROOT / 'bags' / 'field' / 'short'}
 
 
-@pytest.mark.parametrize('which', ['demo', 'field_short', 'tip', 'disagreeing'])
-def test_update_equals_filterpy_reference(which, tmp_path):
+def samples_of(which, tmp_path):
     if which == 'disagreeing':
-        samples = disagreeing_inputs()
-    else:
-        bag = (RECORDINGS[which] if which in RECORDINGS
-               else synthetic.write_bag(tmp_path / 'tip', synthetic.tip_messages()))
-        samples = inputs_of(bag)
-    cfg = build_settings(defaults()).filter
-    fast, ref = RollFilter(cfg), RollFilter(cfg)
-    ref.reference_update = True
-    n = worst_x = worst_p = 0.0
+        return disagreeing_inputs()
+    bag = (RECORDINGS[which] if which in RECORDINGS
+           else synthetic.write_bag(tmp_path / 'tip', synthetic.tip_messages()))
+    return inputs_of(bag)
+
+
+def compare(fast, ref, samples):
+    """Run both filters on the samples: (samples, largest state difference, largest covariance
+    difference); every update's verdict must agree."""
+    n = worst_x = worst_p = 0
     for sample in samples:
         if hasattr(sample, 'gyro'):
             a, b = fast.update_imu(sample), ref.update_imu(sample)
@@ -72,7 +74,32 @@ def test_update_equals_filterpy_reference(which, tmp_path):
             worst_x = max(worst_x, float(np.max(np.abs(fast._ekf.x - ref._ekf.x))))
             worst_p = max(worst_p, float(np.max(np.abs(fast.covariance() - ref.covariance()))))
         n += 1
+    return n, worst_x, worst_p
+
+
+@pytest.mark.parametrize('which', ['demo', 'field_short', 'tip', 'disagreeing'])
+def test_compiled_imu_step_equals_the_python_model(which, tmp_path):
+    cfg = build_settings(defaults()).filter
+    fast, python = RollFilter(cfg), RollFilter(cfg)
+    python.compiled_step = False
+    n, worst_x, worst_p = compare(fast, python, samples_of(which, tmp_path))
     assert n > 1000
+    assert worst_x <= 1e-12 and worst_p <= 1e-12, (worst_x, worst_p)
+    assert fast.counters == python.counters
+    assert fast.nis_means() == pytest.approx(python.nis_means(), rel=1e-12, nan_ok=True)
+    fused = fast.counters['imu_accepted']
+    assert python.compiled_steps == 0 and 0.9 * fused <= fast.compiled_steps <= fused
+
+
+@pytest.mark.parametrize('which', ['demo', 'field_short', 'tip', 'disagreeing'])
+def test_update_equals_filterpy_reference(which, tmp_path):
+    samples = samples_of(which, tmp_path)
+    cfg = build_settings(defaults()).filter
+    fast, ref = RollFilter(cfg), RollFilter(cfg)
+    ref.reference_update = True
+    n, worst_x, worst_p = compare(fast, ref, samples)
+    assert n > 1000
+    assert ref.compiled_steps == 0 and fast.compiled_steps > 0
     assert worst_x <= 1e-9 and worst_p <= 1e-9, (worst_x, worst_p)
     assert fast.counters == ref.counters
     if which == 'disagreeing':
@@ -87,10 +114,13 @@ def test_kernel_is_compiled_when_a_filter_is_built():
     RollFilter()
     compiled = {f.__name__: len(f.signatures) for f in (kernel.predict_covariance, kernel.innovation,
                                                         kernel.joseph_update, kernel.stacked_update,
-                                                        kernel.projected_variance, kernel.all_finite)}
+                                                        kernel.projected_variance, kernel.all_finite,
+                                                        imu_step.imu_step)}
     assert all(compiled.values()), compiled
-    before = {f.__name__: len(f.signatures) for f in (kernel.innovation, kernel.joseph_update)}
+    kernels = (kernel.innovation, kernel.joseph_update, imu_step.imu_step)
+    before = {f.__name__: len(f.signatures) for f in kernels}
     f = RollFilter()
     for s in list(disagreeing_inputs())[:50]:
         f.update_imu(s) if hasattr(s, 'gyro') else f.update_scalar(s)
-    assert {fn.__name__: len(fn.signatures) for fn in (kernel.innovation, kernel.joseph_update)} == before
+    assert f.compiled_steps > 0
+    assert {fn.__name__: len(fn.signatures) for fn in kernels} == before

@@ -130,7 +130,7 @@ from filterpy.kalman import ExtendedKalmanFilter
 from scipy.optimize import brentq
 from scipy.stats import chi2
 
-from rollover_monitor.estimation import kernel
+from rollover_monitor.estimation import imu_step, kernel
 from rollover_monitor.estimation.config import FilterConfig
 from rollover_monitor.estimation.samples import NOT_PROVIDED, QUANTITIES, ImuSample, ScalarMeasurement
 
@@ -328,7 +328,15 @@ class RollFilter:
         #: True: every predict and update through filterpy's ExtendedKalmanFilter with numpy (the
         #: reference formulation); False: the same equations in the compiled kernel (kernel.py)
         self.reference_update = False
-        kernel.warm_up()                   # load or compile the kernel now, not on the first sample
+        #: True: a sample with both gyro and accelerometer that passes both gates takes the
+        #: compiled model step (imu_step.py); False: the Python model around the kernel always
+        self.compiled_step = True
+        self.compiled_steps = 0            # samples that took it (the others took the Python model)
+        self._step_psd = np.array([cfg.roll_accel_psd, cfg.pitch_accel_psd,
+                                   2.0 * cfg.long_accel_std ** 2 / cfg.long_accel_tau_s, cfg.yaw_accel_psd,
+                                   cfg.gyro_bias_psd, 2.0 * cfg.wheel_slip_std ** 2 / cfg.wheel_slip_tau_s])
+        self._no_stats = np.zeros(3)
+        imu_step.warm_up()                 # load or compile the kernels now, not on the first sample
         self._ekf = _RollEKF()
         self._last_speed: Optional[tuple[int, float, float]] = None
         self._clear()
@@ -449,6 +457,10 @@ class RollFilter:
         if dt_ns > self._max_gap_ns:
             return self._time_reset('gap', stamp, gyro, accel, r_gyro,
                                     f'IMU step {dt_ns * 1e-9:.3f} s > max_gap_s')
+        if use_g and use_a and self.compiled_step and not self.reference_update:
+            done = self._compiled_step(stamp, gyro, accel, r_gyro, r_accel, dt_ns)
+            if done is not None:
+                return done
         try:
             if dt_ns > 0:
                 self._predict(dt_ns * 1e-9)
@@ -502,6 +514,45 @@ class RollFilter:
             return UpdateResult(False, 'gated', nis, detail, gated, parts)
         self.counters['imu_accepted'] += 1
         return UpdateResult(True, 'ok', nis, detail, (), parts)
+
+    def _compiled_step(self, stamp, gyro, accel, r_gyro, r_accel, dt_ns) -> Optional[UpdateResult]:
+        """The usual sample in one compiled call (imu_step.py): both inputs fused, nothing to
+        count but acceptances. None when the sample needs the Python path (a gate, a fault,
+        noise statistics not yet started); then nothing has changed."""
+        cfg, adaptive = self._cfg, self._adaptive
+        rate_on, accel_on = cfg.rate_adaptive_tau_s > 0.0, cfg.accel_adaptive_tau_s > 0.0
+        if (rate_on and 'rate' not in adaptive) or (accel_on and 'accel' not in adaptive):
+            return None
+        rm1, rm2 = adaptive['rate'] if rate_on else (self._no_stats, self._no_stats)
+        am1, am2 = adaptive['accel'] if accel_on else (self._no_stats, self._no_stats)
+        ekf = self._ekf
+        (status, nis_g, nis_a, x, P, extra, rm1, rm2, am1, am2) = imu_step.imu_step(
+            ekf.x, ekf.P, gyro, accel, r_gyro, r_accel, dt_ns * 1e-9, cfg.max_predict_step_s,
+            cfg.long_accel_tau_s, cfg.wheel_slip_tau_s, _MIN_COS_PITCH, self._step_psd, self._rate_psd_extra,
+            _VAR_CAP, self._g, cfg.model_centripetal, cfg.rate_adaptive_tau_s, cfg.rate_adaptive_clip, rm1, rm2,
+            cfg.accel_adaptive_tau_s, cfg.accel_adaptive_clip, am1, am2, self._gate_nis[3])
+        if status != imu_step.OK:
+            return None
+        ekf.x, ekf.P, self._rate_psd_extra = x, P, extra
+        if rate_on:
+            adaptive['rate'] = [rm1, rm2]
+        if accel_on:
+            adaptive['accel'] = [am1, am2]
+        if dt_ns > 0:
+            self._stamp = stamp
+        self._last_imu = stamp
+        self.compiled_steps += 1
+        c, nis_sum, nis_count, consecutive = self.counters, self._nis_sum, self._nis_count, self._consecutive
+        nis_sum['gyro'] += nis_g
+        nis_sum['accel'] += nis_a
+        nis_count['gyro'] += 1
+        nis_count['accel'] += 1
+        consecutive['gyro'] = consecutive['accel'] = 0
+        c['gyro_streak'] = c['accel_streak'] = 0
+        c['gyro_accepted'] += 1
+        c['accel_accepted'] += 1
+        c['imu_accepted'] += 1
+        return UpdateResult(True, 'ok', nis_g + nis_a, '', (), {'gyro': nis_g, 'accel': nis_a})
 
     def update_scalar(self, meas: ScalarMeasurement) -> UpdateResult:
         """Validate and fuse one CAN roll, pitch or speed value (see module docstring)."""

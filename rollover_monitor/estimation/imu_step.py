@@ -1,0 +1,192 @@
+"""The filter model's usual IMU step, compiled (numba): predict to the sample, adapt the noises,
+gate the gyro and the accelerometer and fuse both, in one call.
+
+``RollFilter.update_imu`` (``filter.py``) computes each of these in Python around the compiled
+linear algebra of ``kernel.py``: about forty small calls per sample, which cost more than the
+arithmetic. This module is the same model written once more, in the same order and with the same
+kernel functions, for the case every sample of a healthy run takes: both gyro and accelerometer
+given, the filter initialised, the stamp not behind the last IMU sample, the noise statistics started, and
+both innovations inside their gates. It computes on copies and returns ``OK`` with the new state;
+anything else (a gated input, a NIS that is not finite, a state that is not finite) returns
+``FALLBACK`` and changes nothing, and the filter takes its Python path, which counts, recovers,
+resets and explains. So the rare cases keep one implementation, and the common case is one call.
+
+The node and the replay both run it (both through ``RollFilter``). ``RollFilter.compiled_step =
+False`` runs the Python model instead; ``test/test_filter_update.py`` shows the two equal within
+1e-12 and both equal to filterpy's reference formulation within 1e-9, on the demo and the test
+recordings.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from rollover_monitor.estimation import kernel
+
+OK, FALLBACK = 0, 1
+
+# state indices, as in filter.py
+_ROLL, _PITCH, _P, _Q, _R, _V, _A, _BX, _BY, _BZ, _S = range(11)
+_N = 11
+
+
+@njit(cache=True)
+def _predict(x, P, dt_total, max_step, long_tau, slip_tau, min_cos, psd, extra, var_cap):
+    """``RollFilter._predict``: sub-steps of at most ``max_step``; each propagates the state, builds
+    F and Q (the fixed blocks plus the motion's share of the rate noise) and predicts P."""
+    steps = max(1, math.ceil(dt_total / max_step - 1e-9))
+    dt = dt_total / steps
+    roll_psd, pitch_psd, jerk_psd, yaw_psd, bias_psd, slip_q = psd[0], psd[1], psd[2], psd[3], psd[4], psd[5]
+    d2, d3 = dt * dt / 2.0, dt ** 3 / 3.0
+    Q = np.zeros((_N, _N))
+    for i_ang, i_rate, q_psd in ((_ROLL, _P, roll_psd), (_PITCH, _Q, pitch_psd), (_V, _A, jerk_psd)):
+        Q[i_ang, i_ang] = q_psd * d3
+        Q[i_ang, i_rate] = q_psd * d2
+        Q[i_rate, i_ang] = q_psd * d2
+        Q[i_rate, i_rate] = q_psd * dt
+    Q[_R, _R] = yaw_psd * dt
+    Q[_BX, _BX] = bias_psd * dt
+    Q[_BY, _BY] = bias_psd * dt
+    Q[_BZ, _BZ] = bias_psd * dt
+    Q[_S, _S] = slip_q * dt
+    if extra[0] != 0.0 or extra[1] != 0.0 or extra[2] != 0.0:
+        Q[_P, _P] += extra[0] * dt
+        Q[_ROLL, _ROLL] += extra[0] * d3
+        Q[_ROLL, _P] += extra[0] * d2
+        Q[_P, _ROLL] += extra[0] * d2
+        Q[_Q, _Q] += extra[1] * dt
+        Q[_PITCH, _PITCH] += extra[1] * d3
+        Q[_PITCH, _Q] += extra[1] * d2
+        Q[_Q, _PITCH] += extra[1] * d2
+        Q[_R, _R] += extra[2] * dt
+    beta = math.exp(-dt / long_tau)
+    va = long_tau * (1.0 - beta)
+    beta_s = math.exp(-dt / slip_tau)
+    for _ in range(steps):
+        phi, theta, p, q, r = x[_ROLL, 0], x[_PITCH, 0], x[_P, 0], x[_Q, 0], x[_R, 0]
+        sphi, cphi = math.sin(phi), math.cos(phi)
+        cth = math.cos(theta)
+        cth = math.copysign(max(abs(cth), min_cos), cth)
+        tth = math.sin(theta) / cth
+        u = q * sphi + r * cphi
+        xn = x.copy()
+        xn[_ROLL, 0] = phi + dt * (p + tth * u)
+        xn[_PITCH, 0] = theta + dt * (q * cphi - r * sphi)
+        xn[_V, 0] = x[_V, 0] + va * x[_A, 0]
+        xn[_A, 0] = beta * x[_A, 0]
+        xn[_S, 0] = beta_s * x[_S, 0]
+        F = np.eye(_N)
+        F[_ROLL, _ROLL] = 1.0 + dt * tth * (q * cphi - r * sphi)
+        F[_ROLL, _PITCH] = dt * u / (cth * cth)
+        F[_ROLL, _P] = dt
+        F[_ROLL, _Q] = dt * tth * sphi
+        F[_ROLL, _R] = dt * tth * cphi
+        F[_PITCH, _ROLL] = -dt * u
+        F[_PITCH, _Q] = dt * cphi
+        F[_PITCH, _R] = -dt * sphi
+        F[_V, _A] = va
+        F[_A, _A] = beta
+        F[_S, _S] = beta_s
+        x = xn
+        P = kernel.predict_covariance(P, F, Q, var_cap)
+    return x, P
+
+
+@njit(cache=True)
+def _running_variance(y, clip, alpha, m1, m2):
+    """The clipped innovation's exponential mean and mean square, updated; and its variance."""
+    n1, n2, var = np.empty(3), np.empty(3), np.empty(3)
+    for k in range(3):
+        yk = min(max(y[k, 0], -clip), clip)
+        n1[k] = m1[k] + alpha * (yk - m1[k])
+        n2[k] = m2[k] + alpha * (yk * yk - m2[k])
+        var[k] = n2[k] - n1[k] ** 2
+    return n1, n2, var
+
+
+@njit(cache=True)
+def imu_step(x, P, gyro, accel, r_gyro, r_accel, dt_total, max_step, long_tau, slip_tau, min_cos,
+             psd, extra, var_cap, g, centripetal, rate_tau, rate_clip, rate_m1, rate_m2,
+             accel_tau, accel_clip, accel_m1, accel_m2, gate_nis):
+    """One IMU sample through the model (see the module docstring). Returns ``(status, nis_gyro,
+    nis_accel, x, P, extra, rate_m1, rate_m2, accel_m1, accel_m2)``: the new arrays on ``OK``,
+    the given ones on ``FALLBACK``."""
+    if dt_total > 0.0:
+        xp, Pp = _predict(x, P, dt_total, max_step, long_tau, slip_tau, min_cos, psd, extra, var_cap)
+    else:                  # a CAN value already brought the filter to (or past) this stamp
+        xp, Pp = x, P
+    # gyro: h = rate + bias
+    H_g = np.zeros((3, _N))
+    y_g = np.empty((3, 1))
+    for k in range(3):
+        H_g[k, _P + k] = 1.0
+        H_g[k, _BX + k] = 1.0
+        y_g[k, 0] = gyro[k] - (xp[_P + k, 0] + xp[_BX + k, 0])
+    new_extra = extra
+    rm1, rm2 = rate_m1, rate_m2
+    if rate_tau > 0.0 and dt_total > 0.0:
+        rm1, rm2, var = _running_variance(y_g, rate_clip, min(1.0, dt_total / rate_tau), rate_m1, rate_m2)
+        pv = kernel.projected_variance(Pp, H_g)
+        new_extra = np.empty(3)
+        for k in range(3):
+            explained = pv[k] + r_gyro[k, k] - extra[k] * dt_total
+            new_extra[k] = max(var[k] - explained, 0.0) / dt_total
+    _pht, _s, _si, nis_g = kernel.innovation(Pp, H_g, r_gyro, y_g)
+    if not (math.isfinite(nis_g) and nis_g <= gate_nis):
+        return FALLBACK, nis_g, 0.0, x, P, extra, rate_m1, rate_m2, accel_m1, accel_m2
+    # accelerometer: gravity's tilt, the along-track acceleration and the turn's push
+    phi, theta = xp[_ROLL, 0], xp[_PITCH, 0]
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    sth, cth = math.sin(theta), math.cos(theta)
+    q, r, v, a = xp[_Q, 0], xp[_R, 0], xp[_V, 0], xp[_A, 0]
+    hx = np.array([a - g * sth, g * sphi * cth, g * cphi * cth])
+    H_a = np.zeros((3, _N))
+    H_a[0, _PITCH] = -g * cth
+    H_a[0, _A] = 1.0
+    H_a[1, _ROLL] = g * cphi * cth
+    H_a[1, _PITCH] = -g * sphi * sth
+    H_a[2, _ROLL] = -g * sphi * cth
+    H_a[2, _PITCH] = -g * cphi * sth
+    if centripetal:
+        hx[1] += v * r
+        hx[2] -= v * q
+        H_a[1, _V] = r
+        H_a[1, _R] = v
+        H_a[2, _V] = -q
+        H_a[2, _Q] = -v
+    y_a = np.empty((3, 1))
+    for k in range(3):
+        y_a[k, 0] = accel[k] - hx[k]
+    R_a = r_accel.copy()
+    am1, am2 = accel_m1, accel_m2
+    if accel_tau > 0.0:
+        am1, am2, var = _running_variance(y_a, accel_clip, min(1.0, max(dt_total, 0.0) / accel_tau),
+                                          accel_m1, accel_m2)
+        pv = kernel.projected_variance(Pp, H_a)
+        for k in range(3):
+            R_a[k, k] += max(var[k] - (pv[k] + r_accel[k, k]), 0.0)
+    _pht, _s, _si, nis_a = kernel.innovation(Pp, H_a, R_a, y_a)
+    if not (math.isfinite(nis_a) and nis_a <= gate_nis):
+        return FALLBACK, nis_g, nis_a, x, P, extra, rate_m1, rate_m2, accel_m1, accel_m2
+    xn, Pn = kernel.stacked_update(xp, Pp, H_g, r_gyro, y_g, H_a, R_a, y_a)
+    if not kernel.all_finite(xn, Pn):
+        return FALLBACK, nis_g, nis_a, x, P, extra, rate_m1, rate_m2, accel_m1, accel_m2
+    return OK, nis_g, nis_a, xn, Pn, new_extra, rm1, rm2, am1, am2
+
+
+_warm = False
+
+
+def warm_up() -> None:
+    """Load (or compile, the first time on a machine) the step for the filter's array types."""
+    global _warm
+    if _warm:
+        return
+    kernel.warm_up()
+    z3, e3 = np.zeros(3), np.eye(3)
+    imu_step(np.zeros((_N, 1)), np.eye(_N), z3, np.array([0.0, 0.0, 9.8]), e3, e3, 0.005, 0.01, 1.0, 1.0,
+             1e-3, np.full(6, 0.01), z3.copy(), np.full(_N, 1e6), 9.80665, True, 0.2, 1.0, z3.copy(),
+             np.ones(3), 0.2, 1.0, z3.copy(), np.ones(3), 7.8)
+    _warm = True
