@@ -6,7 +6,7 @@ recording and the synthetic tip recording: every IMU sample and CAN value, state
 a drive whose sensors disagree: the accelerometer gated (its noise adapting), gate recoveries of
 the gyro (re-initialised states), the wheel speed (opening the slip state) and the CAN roll
 (inflated to admit it). The compiled IMU step gives what the Python model gives around the same
-kernel within 1e-12, on the same inputs."""
+kernel within 1e-12, on the same inputs, and so does the compiled CAN step."""
 import math
 
 import numpy as np
@@ -89,6 +89,8 @@ def test_compiled_imu_step_equals_the_python_model(which, tmp_path):
     assert fast.nis_means() == pytest.approx(python.nis_means(), rel=1e-12, nan_ok=True)
     fused = fast.counters['imu_accepted']
     assert python.compiled_steps == 0 and 0.9 * fused <= fast.compiled_steps <= fused
+    can = sum(fast.counters[f'{k}_accepted'] for k in ('can_roll', 'can_pitch', 'can_speed'))
+    assert python.compiled_can_steps == 0 and 0.9 * can <= fast.compiled_can_steps <= can and can > 0
 
 
 @pytest.mark.parametrize('which', ['demo', 'field_short', 'tip', 'disagreeing'])
@@ -99,7 +101,7 @@ def test_update_equals_filterpy_reference(which, tmp_path):
     ref.reference_update = True
     n, worst_x, worst_p = compare(fast, ref, samples)
     assert n > 1000
-    assert ref.compiled_steps == 0 and fast.compiled_steps > 0
+    assert ref.compiled_steps == ref.compiled_can_steps == 0 and fast.compiled_steps > 0
     assert worst_x <= 1e-9 and worst_p <= 1e-9, (worst_x, worst_p)
     assert fast.counters == ref.counters
     if which == 'disagreeing':
@@ -115,9 +117,9 @@ def test_kernel_is_compiled_when_a_filter_is_built():
     compiled = {f.__name__: len(f.signatures) for f in (kernel.predict_covariance, kernel.innovation,
                                                         kernel.joseph_update, kernel.stacked_update,
                                                         kernel.projected_variance, kernel.all_finite,
-                                                        imu_step.imu_step)}
+                                                        imu_step.imu_step, imu_step.scalar_step)}
     assert all(compiled.values()), compiled
-    kernels = (kernel.innovation, kernel.joseph_update, imu_step.imu_step)
+    kernels = (kernel.innovation, kernel.joseph_update, imu_step.imu_step, imu_step.scalar_step)
     before = {f.__name__: len(f.signatures) for f in kernels}
     f = RollFilter()
     for s in list(disagreeing_inputs())[:50]:

@@ -162,6 +162,8 @@ _RECOVERY_STATES = {
     'can_speed': (I_V, I_S),
 }
 _MIN_COS_PITCH = 1e-3
+_SCALAR_KIND = {'roll': imu_step.ROLL, 'pitch': imu_step.PITCH, 'wheel_speed': imu_step.WHEEL_SPEED,
+                'speed': imu_step.SPEED, 'ground_speed': imu_step.SPEED}
 
 
 @dataclass(frozen=True)
@@ -328,14 +330,26 @@ class RollFilter:
         #: True: every predict and update through filterpy's ExtendedKalmanFilter with numpy (the
         #: reference formulation); False: the same equations in the compiled kernel (kernel.py)
         self.reference_update = False
-        #: True: a sample with both gyro and accelerometer that passes both gates takes the
-        #: compiled model step (imu_step.py); False: the Python model around the kernel always
+        #: True: an IMU sample with both gyro and accelerometer that passes both gates, and a CAN
+        #: value that passes its gate, take the compiled model step (imu_step.py); False: the
+        #: Python model around the kernel always
         self.compiled_step = True
-        self.compiled_steps = 0            # samples that took it (the others took the Python model)
+        self.compiled_steps = 0            # IMU samples that took it (the others: the Python model)
+        self.compiled_can_steps = 0        # CAN values that took it
         self._step_psd = np.array([cfg.roll_accel_psd, cfg.pitch_accel_psd,
                                    2.0 * cfg.long_accel_std ** 2 / cfg.long_accel_tau_s, cfg.yaw_accel_psd,
                                    cfg.gyro_bias_psd, 2.0 * cfg.wheel_slip_std ** 2 / cfg.wheel_slip_tau_s])
         self._no_stats = np.zeros(3)
+        # the compiled steps' constants as plain floats and bools (an int from a YAML file would
+        # make numba compile another specialisation on the first sample)
+        f = float
+        self._predict_consts = (f(cfg.max_predict_step_s), f(cfg.long_accel_tau_s), f(cfg.wheel_slip_tau_s),
+                                f(_MIN_COS_PITCH), self._step_psd)
+        self._imu_consts = (f(cfg.gravity), bool(cfg.model_centripetal), f(cfg.rate_adaptive_tau_s),
+                            f(cfg.rate_adaptive_clip))
+        self._accel_consts = (f(cfg.accel_adaptive_tau_s), f(cfg.accel_adaptive_clip))
+        self._can_consts = (f(cfg.gravity), bool(cfg.model_centripetal), bool(cfg.can_slope_compensated),
+                            f(cfg.can_slope_lag_s), f(cfg.wheel_slip_turn_gain), f(cfg.wheel_slip_slope_gain))
         imu_step.warm_up()                 # load or compile the kernels now, not on the first sample
         self._ekf = _RollEKF()
         self._last_speed: Optional[tuple[int, float, float]] = None
@@ -523,14 +537,15 @@ class RollFilter:
         rate_on, accel_on = cfg.rate_adaptive_tau_s > 0.0, cfg.accel_adaptive_tau_s > 0.0
         if (rate_on and 'rate' not in adaptive) or (accel_on and 'accel' not in adaptive):
             return None
+        if not (gyro.flags.c_contiguous and accel.flags.c_contiguous):
+            return None                    # a strided view would need another compiled version
         rm1, rm2 = adaptive['rate'] if rate_on else (self._no_stats, self._no_stats)
         am1, am2 = adaptive['accel'] if accel_on else (self._no_stats, self._no_stats)
         ekf = self._ekf
         (status, nis_g, nis_a, x, P, extra, rm1, rm2, am1, am2) = imu_step.imu_step(
-            ekf.x, ekf.P, gyro, accel, r_gyro, r_accel, dt_ns * 1e-9, cfg.max_predict_step_s,
-            cfg.long_accel_tau_s, cfg.wheel_slip_tau_s, _MIN_COS_PITCH, self._step_psd, self._rate_psd_extra,
-            _VAR_CAP, self._g, cfg.model_centripetal, cfg.rate_adaptive_tau_s, cfg.rate_adaptive_clip, rm1, rm2,
-            cfg.accel_adaptive_tau_s, cfg.accel_adaptive_clip, am1, am2, self._gate_nis[3])
+            ekf.x, ekf.P, gyro, accel, r_gyro, r_accel, dt_ns * 1e-9, *self._predict_consts,
+            self._rate_psd_extra, _VAR_CAP, *self._imu_consts, rm1, rm2, *self._accel_consts, am1, am2,
+            float(self._gate_nis[3]))
         if status != imu_step.OK:
             return None
         ekf.x, ekf.P, self._rate_psd_extra = x, P, extra
@@ -553,6 +568,30 @@ class RollFilter:
         c['accel_accepted'] += 1
         c['imu_accepted'] += 1
         return UpdateResult(True, 'ok', nis_g + nis_a, '', (), {'gyro': nis_g, 'accel': nis_a})
+
+    def _compiled_scalar(self, quantity, name, stamp, value, var, lead) -> Optional[UpdateResult]:
+        """The usual CAN value in one compiled call (imu_step.scalar_step); None when it needs the
+        Python path (gated, not finite), and then nothing has changed."""
+        cfg, ekf = self._cfg, self._ekf
+        status, nis, x, P = imu_step.scalar_step(
+            ekf.x, ekf.P, _SCALAR_KIND[quantity], float(value), float(var), lead * 1e-9 if lead > 0 else 0.0,
+            *self._predict_consts, self._rate_psd_extra, _VAR_CAP, *self._can_consts, float(self._gate_nis[1]))
+        if status != imu_step.OK:
+            return None
+        ekf.x, ekf.P = x, P
+        if lead > 0:
+            self._stamp = stamp
+        self._last_scalar[quantity] = stamp
+        self.compiled_can_steps += 1
+        self._nis_sum[name] += nis
+        self._nis_count[name] += 1
+        self._consecutive[name] = 0
+        c = self.counters
+        c[f'{name}_streak'] = 0
+        c[f'{name}_accepted'] += 1
+        if quantity == 'wheel_speed' and abs(float(x[I_S, 0])) > cfg.slip_report_m_s:
+            c['wheel_slip_samples'] += 1
+        return UpdateResult(True, 'ok', nis, '', (), {name: nis})
 
     def update_scalar(self, meas: ScalarMeasurement) -> UpdateResult:
         """Validate and fuse one CAN roll, pitch or speed value (see module docstring)."""
@@ -583,6 +622,10 @@ class RollFilter:
             side = 'ahead of' if lead > 0 else 'behind'
             return UpdateResult(False, 'out_of_window',
                                 detail=f'{abs(lead) * 1e-9:.3f} s {side} the filter clock')
+        if self.compiled_step and not self.reference_update:
+            done = self._compiled_scalar(quantity, name, stamp, value, var, lead)
+            if done is not None:
+                return done
         try:
             if lead > 0:
                 self._predict(lead * 1e-9)

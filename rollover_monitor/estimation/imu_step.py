@@ -1,5 +1,6 @@
 """The filter model's usual IMU step, compiled (numba): predict to the sample, adapt the noises,
-gate the gyro and the accelerometer and fuse both, in one call.
+gate the gyro and the accelerometer and fuse both, in one call; and the usual CAN value
+(``scalar_step``: predict, measurement model, gate, update).
 
 ``RollFilter.update_imu`` (``filter.py``) computes each of these in Python around the compiled
 linear algebra of ``kernel.py``: about forty small calls per sample, which cost more than the
@@ -11,7 +12,10 @@ anything else (a gated input, a NIS that is not finite, a state that is not fini
 ``FALLBACK`` and changes nothing, and the filter takes its Python path, which counts, recovers,
 resets and explains. So the rare cases keep one implementation, and the common case is one call.
 
-The node and the replay both run it (both through ``RollFilter``). ``RollFilter.compiled_step =
+A CAN value that passes its gate takes ``scalar_step`` the same way (predict to its stamp, its
+measurement model with the inclinometer's lag or the wheel's slip, gate, update).
+
+The node and the replay both run them (both through ``RollFilter``). ``RollFilter.compiled_step =
 False`` runs the Python model instead; ``test/test_filter_update.py`` shows the two equal within
 1e-12 and both equal to filterpy's reference formulation within 1e-9, on the demo and the test
 recordings.
@@ -95,6 +99,32 @@ def _predict(x, P, dt_total, max_step, long_tau, slip_tau, min_cos, psd, extra, 
 
 
 @njit(cache=True)
+def _accel_model(x, g, centripetal):
+    """``RollFilter._accel_model``: the specific force h(x) (gravity's tilt, the along-track
+    acceleration and the turn's push) and its Jacobian H."""
+    phi, theta = x[_ROLL, 0], x[_PITCH, 0]
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    sth, cth = math.sin(theta), math.cos(theta)
+    q, r, v, a = x[_Q, 0], x[_R, 0], x[_V, 0], x[_A, 0]
+    hx = np.array([a - g * sth, g * sphi * cth, g * cphi * cth])
+    H = np.zeros((3, _N))
+    H[0, _PITCH] = -g * cth
+    H[0, _A] = 1.0
+    H[1, _ROLL] = g * cphi * cth
+    H[1, _PITCH] = -g * sphi * sth
+    H[2, _ROLL] = -g * sphi * cth
+    H[2, _PITCH] = -g * cphi * sth
+    if centripetal:
+        hx[1] += v * r
+        hx[2] -= v * q
+        H[1, _V] = r
+        H[1, _R] = v
+        H[2, _V] = -q
+        H[2, _Q] = -v
+    return hx, H
+
+
+@njit(cache=True)
 def _running_variance(y, clip, alpha, m1, m2):
     """The clipped innovation's exponential mean and mean square, updated; and its variance."""
     n1, n2, var = np.empty(3), np.empty(3), np.empty(3)
@@ -136,26 +166,7 @@ def imu_step(x, P, gyro, accel, r_gyro, r_accel, dt_total, max_step, long_tau, s
     _pht, _s, _si, nis_g = kernel.innovation(Pp, H_g, r_gyro, y_g)
     if not (math.isfinite(nis_g) and nis_g <= gate_nis):
         return FALLBACK, nis_g, 0.0, x, P, extra, rate_m1, rate_m2, accel_m1, accel_m2
-    # accelerometer: gravity's tilt, the along-track acceleration and the turn's push
-    phi, theta = xp[_ROLL, 0], xp[_PITCH, 0]
-    sphi, cphi = math.sin(phi), math.cos(phi)
-    sth, cth = math.sin(theta), math.cos(theta)
-    q, r, v, a = xp[_Q, 0], xp[_R, 0], xp[_V, 0], xp[_A, 0]
-    hx = np.array([a - g * sth, g * sphi * cth, g * cphi * cth])
-    H_a = np.zeros((3, _N))
-    H_a[0, _PITCH] = -g * cth
-    H_a[0, _A] = 1.0
-    H_a[1, _ROLL] = g * cphi * cth
-    H_a[1, _PITCH] = -g * sphi * sth
-    H_a[2, _ROLL] = -g * sphi * cth
-    H_a[2, _PITCH] = -g * cphi * sth
-    if centripetal:
-        hx[1] += v * r
-        hx[2] -= v * q
-        H_a[1, _V] = r
-        H_a[1, _R] = v
-        H_a[2, _V] = -q
-        H_a[2, _Q] = -v
+    hx, H_a = _accel_model(xp, g, centripetal)
     y_a = np.empty((3, 1))
     for k in range(3):
         y_a[k, 0] = accel[k] - hx[k]
@@ -176,6 +187,90 @@ def imu_step(x, P, gyro, accel, r_gyro, r_accel, dt_total, max_step, long_tau, s
     return OK, nis_g, nis_a, xn, Pn, new_extra, rm1, rm2, am1, am2
 
 
+# what a CAN value measures (RollFilter._scalar_model)
+ROLL, PITCH, SPEED, WHEEL_SPEED = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def _scalar_model(x, kind, var, g, centripetal, compensated, lag, min_cos, slip_turn_gain, slip_slope_gain):
+    """``RollFilter._scalar_model``: (h(x), H as a 1 x N row, R) of one CAN value."""
+    h = np.zeros((1, _N))
+    r = np.full((1, 1), var)
+    if kind == ROLL or kind == PITCH:
+        if compensated:
+            idx = _ROLL if kind == ROLL else _PITCH
+            h[0, idx] = 1.0
+            value = x[idx, 0]
+        else:                       # the inclinometer reads the specific force's tilt
+            f, Hf = _accel_model(x, g, centripetal)
+            fx, fy, fz = f[0], f[1], f[2]
+            grad = np.zeros(3)
+            if kind == ROLL:
+                d2 = fy * fy + fz * fz
+                value = math.atan2(fy, fz)
+                grad[1] = fz / d2
+                grad[2] = -fy / d2
+            else:
+                n = math.hypot(fy, fz)
+                d2 = fx * fx + n * n
+                value = math.atan2(-fx, n)
+                grad[0] = -n / d2
+                grad[1] = fx * fy / (n * d2)
+                grad[2] = fx * fz / (n * d2)
+            for j in range(_N):
+                h[0, j] = grad[0] * Hf[0, j] + grad[1] * Hf[1, j] + grad[2] * Hf[2, j]
+        if lag > 0.0:               # the sensor's low-pass: it reads about lag s late
+            phi, theta = x[_ROLL, 0], x[_PITCH, 0]
+            q, rr = x[_Q, 0], x[_R, 0]
+            sphi, cphi = math.sin(phi), math.cos(phi)
+            if kind == ROLL:
+                cth = math.cos(theta)
+                tth = math.sin(theta) / math.copysign(max(abs(cth), min_cos), cth)
+                rate = x[_P, 0] + tth * (q * sphi + rr * cphi)
+                h[0, _P] -= lag
+                h[0, _Q] -= lag * tth * sphi
+                h[0, _R] -= lag * tth * cphi
+            else:
+                rate = q * cphi - rr * sphi
+                h[0, _Q] -= lag * cphi
+                h[0, _R] += lag * sphi
+            value = value - lag * rate
+        return value, h, r
+    h[0, _V] = 1.0
+    if kind == WHEEL_SPEED:         # wheel speed = ground speed + slip
+        h[0, _S] = 1.0
+        v, slip = x[_V, 0], x[_S, 0]
+        turn = abs(v * x[_R, 0])
+        tilt = math.sin(min(abs(x[_PITCH, 0]) + abs(x[_ROLL, 0]), math.pi / 2.0))
+        std = slip_turn_gain * turn + slip_slope_gain * abs(v) * tilt
+        r[0, 0] = r[0, 0] + std * std
+        return v + slip, h, r
+    return x[_V, 0], h, r
+
+
+@njit(cache=True)
+def scalar_step(x, P, kind, z, var, lead_s, max_step, long_tau, slip_tau, min_cos, psd, extra, var_cap,
+                g, centripetal, compensated, lag, slip_turn_gain, slip_slope_gain, gate_nis):
+    """One CAN value through the model: predict ``lead_s`` ahead when it is ahead of the filter,
+    its measurement model, the gate and the update. Returns ``(status, nis, x, P)``: the new
+    arrays on ``OK``; on ``FALLBACK`` (gated, not finite) the given ones, and the filter takes its
+    Python path."""
+    if lead_s > 0.0:
+        xp, Pp = _predict(x, P, lead_s, max_step, long_tau, slip_tau, min_cos, psd, extra, var_cap)
+    else:
+        xp, Pp = x, P
+    hx, h, r = _scalar_model(xp, kind, var, g, centripetal, compensated, lag, min_cos,
+                             slip_turn_gain, slip_slope_gain)
+    y = np.full((1, 1), z - hx)
+    pht, _s, s_inv, nis = kernel.innovation(Pp, h, r, y)
+    if not (math.isfinite(nis) and nis <= gate_nis):
+        return FALLBACK, nis, x, P
+    xn, Pn = kernel.joseph_update(xp, Pp, pht, s_inv, h, r, y)
+    if not kernel.all_finite(xn, Pn):
+        return FALLBACK, nis, x, P
+    return OK, nis, xn, Pn
+
+
 _warm = False
 
 
@@ -189,4 +284,7 @@ def warm_up() -> None:
     imu_step(np.zeros((_N, 1)), np.eye(_N), z3, np.array([0.0, 0.0, 9.8]), e3, e3, 0.005, 0.01, 1.0, 1.0,
              1e-3, np.full(6, 0.01), z3.copy(), np.full(_N, 1e6), 9.80665, True, 0.2, 1.0, z3.copy(),
              np.ones(3), 0.2, 1.0, z3.copy(), np.ones(3), 7.8)
+    for kind in (ROLL, PITCH, SPEED, WHEEL_SPEED):
+        scalar_step(np.zeros((_N, 1)), np.eye(_N), kind, 0.0, 1e-4, 0.005, 0.01, 1.0, 1.0, 1e-3, np.full(6, 0.01),
+                    z3.copy(), np.full(_N, 1e6), 9.80665, True, False, 0.2, 0.1, 0.1, 3.8)
     _warm = True
