@@ -325,7 +325,6 @@ class RollFilter:
         self._lag_ns = int(round(cfg.can_max_lag_s * 1e9))
         self._speed_age_ns = int(round(cfg.speed_init_max_age_s * 1e9))
         self.counters = _new_counters()
-        self._q_cache: dict = {}
         self._innov: dict = {}
         #: True: every predict and update through filterpy's ExtendedKalmanFilter with numpy (the
         #: reference formulation); False: the same equations in the compiled kernel (kernel.py)
@@ -808,58 +807,10 @@ class RollFilter:
             self._predict_step(dt)
 
     def _predict_step(self, dt: float) -> None:
-        cfg = self._cfg
+        # the model's transition and process noise are imu_step's (one definition of the model)
         ekf = self._ekf
-        x = ekf.x
-        phi, theta, p, q, r = (float(v) for v in x[I_ROLL:I_R + 1, 0])
-        sphi, cphi = math.sin(phi), math.cos(phi)
-        cth = math.cos(theta)
-        cth = math.copysign(max(abs(cth), _MIN_COS_PITCH), cth)
-        tth = math.sin(theta) / cth
-        u = q * sphi + r * cphi            # tanθ-coupled part of φ̇
-        tau = cfg.long_accel_tau_s
-        beta = math.exp(-dt / tau)
-        va = tau * (1.0 - beta)            # ∫ a dt over the step
-
-        xn = x.copy()
-        xn[I_ROLL, 0] = phi + dt * (p + tth * u)
-        xn[I_PITCH, 0] = theta + dt * (q * cphi - r * sphi)
-        xn[I_V, 0] = x[I_V, 0] + va * x[I_A, 0]
-        xn[I_A, 0] = beta * x[I_A, 0]
-        beta_s = math.exp(-dt / cfg.wheel_slip_tau_s)
-        xn[I_S, 0] = beta_s * x[I_S, 0]
-
-        F = np.eye(N_STATES)
-        F[I_ROLL, I_ROLL] = 1.0 + dt * tth * (q * cphi - r * sphi)
-        F[I_ROLL, I_PITCH] = dt * u / (cth * cth)
-        F[I_ROLL, I_P] = dt
-        F[I_ROLL, I_Q] = dt * tth * sphi
-        F[I_ROLL, I_R] = dt * tth * cphi
-        F[I_PITCH, I_ROLL] = -dt * u
-        F[I_PITCH, I_Q] = dt * cphi
-        F[I_PITCH, I_R] = -dt * sphi
-        F[I_V, I_A] = va
-        F[I_A, I_A] = beta
-        F[I_S, I_S] = beta_s
-
-        Q = self._q_cache.get(dt)
-        if Q is None:
-            Q = self._process_noise(dt)
-            if len(self._q_cache) > 64:
-                self._q_cache.clear()
-            self._q_cache[dt] = Q
-
-        extra = self._rate_psd_extra
-        if extra.any():                    # the motion's share of the rate noise (adaptive)
-            Q = Q.copy()
-            d2, d3 = dt * dt / 2.0, dt ** 3 / 3.0
-            for k, (i_ang, i_rate) in enumerate(((I_ROLL, I_P), (I_PITCH, I_Q), (None, I_R))):
-                psd = float(extra[k])
-                Q[i_rate, i_rate] += psd * dt
-                if i_ang is not None:
-                    Q[i_ang, i_ang] += psd * d3
-                    Q[i_ang, i_rate] += psd * d2
-                    Q[i_rate, i_ang] += psd * d2
+        xn, F = imu_step.transition(ekf.x, dt, *self._predict_consts[1:4])
+        Q = imu_step.process_noise(dt, self._step_psd, self._rate_psd_extra)
         if not self.reference_update:
             ekf.x = xn
             ekf.P = kernel.predict_covariance(ekf.P, F, Q, _VAR_CAP)
@@ -875,23 +826,6 @@ class RollFilter:
             P = P * s[:, None] * s[None, :]
         ekf.P = 0.5 * (P + P.T)
 
-    def _process_noise(self, dt: float) -> np.ndarray:
-        """Discrete Q of one step: white-noise-acceleration blocks, random-walk rates/biases."""
-        cfg = self._cfg
-        Q = np.zeros((N_STATES, N_STATES))
-        d2, d3 = dt * dt / 2.0, dt ** 3 / 3.0
-        jerk_psd = 2.0 * cfg.long_accel_std ** 2 / cfg.long_accel_tau_s  # Gauss-Markov a
-        for i_ang, i_rate, psd in ((I_ROLL, I_P, cfg.roll_accel_psd),
-                                   (I_PITCH, I_Q, cfg.pitch_accel_psd),
-                                   (I_V, I_A, jerk_psd)):
-            Q[i_ang, i_ang] = psd * d3
-            Q[i_ang, i_rate] = Q[i_rate, i_ang] = psd * d2
-            Q[i_rate, i_rate] = psd * dt
-        Q[I_R, I_R] = cfg.yaw_accel_psd * dt
-        Q[I_BX, I_BX] = Q[I_BY, I_BY] = Q[I_BZ, I_BZ] = cfg.gyro_bias_psd * dt
-        Q[I_S, I_S] = 2.0 * cfg.wheel_slip_std ** 2 / cfg.wheel_slip_tau_s * dt  # Gauss-Markov slip
-        return Q
-
     def _gyro_model(self) -> tuple[np.ndarray, np.ndarray]:
         x = self._ekf.x
         hx = x[I_P:I_R + 1] + x[I_BX:I_BZ + 1]
@@ -901,28 +835,8 @@ class RollFilter:
         return hx, H
 
     def _accel_model(self) -> tuple[np.ndarray, np.ndarray]:
-        x = self._ekf.x[:, 0]
-        g = self._g
-        phi, theta = float(x[I_ROLL]), float(x[I_PITCH])
-        sphi, cphi = math.sin(phi), math.cos(phi)
-        sth, cth = math.sin(theta), math.cos(theta)
-        q, r, v, a = float(x[I_Q]), float(x[I_R]), float(x[I_V]), float(x[I_A])
-        hx = np.array([[a - g * sth], [g * sphi * cth], [g * cphi * cth]])
-        H = np.zeros((3, N_STATES))
-        H[0, I_PITCH] = -g * cth
-        H[0, I_A] = 1.0
-        H[1, I_ROLL] = g * cphi * cth
-        H[1, I_PITCH] = -g * sphi * sth
-        H[2, I_ROLL] = -g * sphi * cth
-        H[2, I_PITCH] = -g * cphi * sth
-        if self._cfg.model_centripetal:    # ω × (v, 0, 0) = (0, r·v, -q·v)
-            hx[1, 0] += v * r
-            hx[2, 0] -= v * q
-            H[1, I_V] = r
-            H[1, I_R] = v
-            H[2, I_V] = -q
-            H[2, I_Q] = -v
-        return hx, H
+        hx, H = imu_step.accel_model(self._ekf.x, *self._imu_consts[:2])
+        return hx.reshape(3, 1), H
 
     def _adapt_accel_noise(self, y: np.ndarray, H: np.ndarray, R: np.ndarray,
                            dt: float) -> np.ndarray:
@@ -983,70 +897,9 @@ class RollFilter:
 
     def _scalar_model(self, quantity: str, var: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(h(x), H, R) of one CAN value (see the module docstring, CAN measurement models)."""
-        x = self._ekf.x
-        h = np.zeros((1, N_STATES))
-        r = np.array([[var]])
-        if quantity in ('roll', 'pitch'):
-            if self._cfg.can_slope_compensated:
-                idx = I_ROLL if quantity == 'roll' else I_PITCH
-                h[0, idx] = 1.0
-                value = float(x[idx, 0])
-            else:
-                f, Hf = self._accel_model()       # the inclinometer reads the specific force's tilt
-                fx, fy, fz = (float(v) for v in f[:, 0])
-                if quantity == 'roll':
-                    d2 = fy * fy + fz * fz
-                    value = math.atan2(fy, fz)
-                    grad = np.array([0.0, fz / d2, -fy / d2])
-                else:
-                    n = math.hypot(fy, fz)
-                    d2 = fx * fx + n * n
-                    value = math.atan2(-fx, n)
-                    grad = np.array([-n / d2, fx * fy / (n * d2), fx * fz / (n * d2)])
-                h = (grad @ Hf).reshape(1, N_STATES)
-            lag = self._cfg.can_slope_lag_s
-            if lag > 0.0:                          # the sensor's low-pass: it reads ~lag s late
-                value, h = self._lagged(quantity, value, h, lag)
-            return np.array([[value]]), h, r
-        h[0, I_V] = 1.0
-        if quantity == 'wheel_speed':
-            h[0, I_S] = 1.0                        # wheel speed = ground speed + slip
-            v, slip = float(x[I_V, 0]), float(x[I_S, 0])
-            r = r + self._slip_noise(v)
-            return np.array([[v + slip]]), h, r
-        return x[I_V:I_V + 1].copy(), h, r
-
-    def _lagged(self, quantity: str, value: float, h: np.ndarray,
-                lag: float) -> tuple[float, np.ndarray]:
-        """An inclinometer's low-pass (time constant plus latency ``lag``) makes it read the tilt
-        ``lag`` s ago: to first order ``z = h(x) - lag·(Euler rate)``, the Euler rate of the
-        state (φ̇ or θ̇, ZYX kinematics; its slope in the angles is left out of H)."""
-        x = self._ekf.x
-        phi, theta = float(x[I_ROLL, 0]), float(x[I_PITCH, 0])
-        q, r = float(x[I_Q, 0]), float(x[I_R, 0])
-        sphi, cphi = math.sin(phi), math.cos(phi)
-        h = h.copy()
-        if quantity == 'roll':
-            cth = math.cos(theta)
-            tth = math.sin(theta) / math.copysign(max(abs(cth), _MIN_COS_PITCH), cth)
-            rate = float(x[I_P, 0]) + tth * (q * sphi + r * cphi)
-            h[0, I_P] -= lag
-            h[0, I_Q] -= lag * tth * sphi
-            h[0, I_R] -= lag * tth * cphi
-        else:
-            rate = q * cphi - r * sphi
-            h[0, I_Q] -= lag * cphi
-            h[0, I_R] += lag * sphi
-        return value - lag * rate, h
-
-    def _slip_noise(self, v: float) -> np.ndarray:
-        """Extra wheel-speed variance where slip is expected: a turn (|v r|) and a slope."""
-        x = self._ekf.x
-        cfg = self._cfg
-        turn = abs(v * float(x[I_R, 0]))
-        tilt = math.sin(min(abs(float(x[I_PITCH, 0])) + abs(float(x[I_ROLL, 0])), math.pi / 2.0))
-        std = cfg.wheel_slip_turn_gain * turn + cfg.wheel_slip_slope_gain * abs(v) * tilt
-        return np.array([[std * std]])
+        value, h, r = imu_step.scalar_model(self._ekf.x, _SCALAR_KIND[quantity], float(var), *self._can_consts[:4],
+                                            _MIN_COS_PITCH, *self._can_consts[4:])
+        return np.array([[value]]), h, r
 
     def _gate(self, name: str, y: np.ndarray, H: np.ndarray,
               R: np.ndarray, states: Optional[tuple] = None) -> tuple[bool, float, str]:

@@ -2,12 +2,14 @@
 gate the gyro and the accelerometer and fuse both, in one call; and the usual CAN value
 (``scalar_step``: predict, measurement model, gate, update).
 
-``RollFilter.update_imu`` (``filter.py``) computes each of these in Python around the compiled
-linear algebra of ``kernel.py``: about forty small calls per sample, which cost more than the
-arithmetic. This module is the same model written once more, in the same order and with the same
-kernel functions, for the case every sample of a healthy run takes: both gyro and accelerometer
-given, the filter initialised, the stamp not behind the last IMU sample, the noise statistics started, and
-both innovations inside their gates. It computes on copies and returns ``OK`` with the new state;
+The model itself is written here once: the transition and its Jacobian (``transition``), the
+process noise (``process_noise``), the accelerometer's and the CAN values' measurement models
+(``accel_model``, ``scalar_model``). ``RollFilter`` (``filter.py``) calls them from Python around
+its gates, recoveries and counts, and its reference formulation hands them to filterpy. The
+steps below chain them, in the order ``RollFilter`` does, for the case every sample of a healthy
+run takes (a Python orchestration costs about forty small calls per sample, more than the
+arithmetic): both gyro and accelerometer given, the filter initialised, the stamp not behind
+the last IMU sample, the noise statistics started, and both innovations inside their gates. It computes on copies and returns ``OK`` with the new state;
 anything else (a gated input, a NIS that is not finite, a state that is not finite) returns
 ``FALLBACK`` and changes nothing, and the filter takes its Python path, which counts, recovers,
 resets and explains. So the rare cases keep one implementation, and the common case is one call.
@@ -16,7 +18,7 @@ A CAN value that passes its gate takes ``scalar_step`` the same way (predict to 
 measurement model with the inclinometer's lag or the wheel's slip, gate, update).
 
 The node and the replay both run them (both through ``RollFilter``). ``RollFilter.compiled_step =
-False`` runs the Python model instead; ``test/test_filter_update.py`` shows the two equal within
+False`` runs the Python orchestration instead; ``test/test_filter_update.py`` shows the two equal within
 1e-12 and both equal to filterpy's reference formulation within 1e-9, on the demo and the test
 recordings.
 """
@@ -37,11 +39,10 @@ _N = 11
 
 
 @njit(cache=True)
-def _predict(x, P, dt_total, max_step, long_tau, slip_tau, min_cos, psd, extra, var_cap):
-    """``RollFilter._predict``: sub-steps of at most ``max_step``; each propagates the state, builds
-    F and Q (the fixed blocks plus the motion's share of the rate noise) and predicts P."""
-    steps = max(1, math.ceil(dt_total / max_step - 1e-9))
-    dt = dt_total / steps
+def process_noise(dt, psd, extra):
+    """Discrete Q of one step of ``dt``: white-noise-acceleration blocks for roll, pitch and the
+    along-track acceleration, random walks for the yaw rate, gyro biases and slip (``psd``: roll,
+    pitch, jerk, yaw, bias, slip), plus the motion's share of the rate noise (``extra``: p, q, r)."""
     roll_psd, pitch_psd, jerk_psd, yaw_psd, bias_psd, slip_q = psd[0], psd[1], psd[2], psd[3], psd[4], psd[5]
     d2, d3 = dt * dt / 2.0, dt ** 3 / 3.0
     Q = np.zeros((_N, _N))
@@ -65,42 +66,59 @@ def _predict(x, P, dt_total, max_step, long_tau, slip_tau, min_cos, psd, extra, 
         Q[_PITCH, _Q] += extra[1] * d2
         Q[_Q, _PITCH] += extra[1] * d2
         Q[_R, _R] += extra[2] * dt
+    return Q
+
+
+@njit(cache=True)
+def transition(x, dt, long_tau, slip_tau, min_cos):
+    """The state ``dt`` later (ZYX kinematics of roll and pitch, the Gauss-Markov along-track
+    acceleration and slip, rates and biases held) and its Jacobian F."""
     beta = math.exp(-dt / long_tau)
     va = long_tau * (1.0 - beta)
     beta_s = math.exp(-dt / slip_tau)
+    phi, theta, p, q, r = x[_ROLL, 0], x[_PITCH, 0], x[_P, 0], x[_Q, 0], x[_R, 0]
+    sphi, cphi = math.sin(phi), math.cos(phi)
+    cth = math.cos(theta)
+    cth = math.copysign(max(abs(cth), min_cos), cth)
+    tth = math.sin(theta) / cth
+    u = q * sphi + r * cphi
+    xn = x.copy()
+    xn[_ROLL, 0] = phi + dt * (p + tth * u)
+    xn[_PITCH, 0] = theta + dt * (q * cphi - r * sphi)
+    xn[_V, 0] = x[_V, 0] + va * x[_A, 0]
+    xn[_A, 0] = beta * x[_A, 0]
+    xn[_S, 0] = beta_s * x[_S, 0]
+    F = np.eye(_N)
+    F[_ROLL, _ROLL] = 1.0 + dt * tth * (q * cphi - r * sphi)
+    F[_ROLL, _PITCH] = dt * u / (cth * cth)
+    F[_ROLL, _P] = dt
+    F[_ROLL, _Q] = dt * tth * sphi
+    F[_ROLL, _R] = dt * tth * cphi
+    F[_PITCH, _ROLL] = -dt * u
+    F[_PITCH, _Q] = dt * cphi
+    F[_PITCH, _R] = -dt * sphi
+    F[_V, _A] = va
+    F[_A, _A] = beta
+    F[_S, _S] = beta_s
+    return xn, F
+
+
+@njit(cache=True)
+def _predict(x, P, dt_total, max_step, long_tau, slip_tau, min_cos, psd, extra, var_cap):
+    """``RollFilter._predict``: sub-steps of at most ``max_step``, each the transition, F and Q
+    and the covariance prediction."""
+    steps = max(1, math.ceil(dt_total / max_step - 1e-9))
+    dt = dt_total / steps
+    Q = process_noise(dt, psd, extra)
     for _ in range(steps):
-        phi, theta, p, q, r = x[_ROLL, 0], x[_PITCH, 0], x[_P, 0], x[_Q, 0], x[_R, 0]
-        sphi, cphi = math.sin(phi), math.cos(phi)
-        cth = math.cos(theta)
-        cth = math.copysign(max(abs(cth), min_cos), cth)
-        tth = math.sin(theta) / cth
-        u = q * sphi + r * cphi
-        xn = x.copy()
-        xn[_ROLL, 0] = phi + dt * (p + tth * u)
-        xn[_PITCH, 0] = theta + dt * (q * cphi - r * sphi)
-        xn[_V, 0] = x[_V, 0] + va * x[_A, 0]
-        xn[_A, 0] = beta * x[_A, 0]
-        xn[_S, 0] = beta_s * x[_S, 0]
-        F = np.eye(_N)
-        F[_ROLL, _ROLL] = 1.0 + dt * tth * (q * cphi - r * sphi)
-        F[_ROLL, _PITCH] = dt * u / (cth * cth)
-        F[_ROLL, _P] = dt
-        F[_ROLL, _Q] = dt * tth * sphi
-        F[_ROLL, _R] = dt * tth * cphi
-        F[_PITCH, _ROLL] = -dt * u
-        F[_PITCH, _Q] = dt * cphi
-        F[_PITCH, _R] = -dt * sphi
-        F[_V, _A] = va
-        F[_A, _A] = beta
-        F[_S, _S] = beta_s
-        x = xn
+        x, F = transition(x, dt, long_tau, slip_tau, min_cos)
         P = kernel.predict_covariance(P, F, Q, var_cap)
     return x, P
 
 
 @njit(cache=True)
-def _accel_model(x, g, centripetal):
-    """``RollFilter._accel_model``: the specific force h(x) (gravity's tilt, the along-track
+def accel_model(x, g, centripetal):
+    """The accelerometer's model: the specific force h(x) (gravity's tilt, the along-track
     acceleration and the turn's push) and its Jacobian H."""
     phi, theta = x[_ROLL, 0], x[_PITCH, 0]
     sphi, cphi = math.sin(phi), math.cos(phi)
@@ -166,7 +184,7 @@ def imu_step(x, P, gyro, accel, r_gyro, r_accel, dt_total, max_step, long_tau, s
     _pht, _s, _si, nis_g = kernel.innovation(Pp, H_g, r_gyro, y_g)
     if not (math.isfinite(nis_g) and nis_g <= gate_nis):
         return FALLBACK, nis_g, 0.0, x, P, extra, rate_m1, rate_m2, accel_m1, accel_m2
-    hx, H_a = _accel_model(xp, g, centripetal)
+    hx, H_a = accel_model(xp, g, centripetal)
     y_a = np.empty((3, 1))
     for k in range(3):
         y_a[k, 0] = accel[k] - hx[k]
@@ -192,8 +210,8 @@ ROLL, PITCH, SPEED, WHEEL_SPEED = 0, 1, 2, 3
 
 
 @njit(cache=True)
-def _scalar_model(x, kind, var, g, centripetal, compensated, lag, min_cos, slip_turn_gain, slip_slope_gain):
-    """``RollFilter._scalar_model``: (h(x), H as a 1 x N row, R) of one CAN value."""
+def scalar_model(x, kind, var, g, centripetal, compensated, lag, min_cos, slip_turn_gain, slip_slope_gain):
+    """(h(x), H as a 1 x N row, R) of one CAN value of ``kind`` with variance ``var``."""
     h = np.zeros((1, _N))
     r = np.full((1, 1), var)
     if kind == ROLL or kind == PITCH:
@@ -202,7 +220,7 @@ def _scalar_model(x, kind, var, g, centripetal, compensated, lag, min_cos, slip_
             h[0, idx] = 1.0
             value = x[idx, 0]
         else:                       # the inclinometer reads the specific force's tilt
-            f, Hf = _accel_model(x, g, centripetal)
+            f, Hf = accel_model(x, g, centripetal)
             fx, fy, fz = f[0], f[1], f[2]
             grad = np.zeros(3)
             if kind == ROLL:
@@ -259,7 +277,7 @@ def scalar_step(x, P, kind, z, var, lead_s, max_step, long_tau, slip_tau, min_co
         xp, Pp = _predict(x, P, lead_s, max_step, long_tau, slip_tau, min_cos, psd, extra, var_cap)
     else:
         xp, Pp = x, P
-    hx, h, r = _scalar_model(xp, kind, var, g, centripetal, compensated, lag, min_cos,
+    hx, h, r = scalar_model(xp, kind, var, g, centripetal, compensated, lag, min_cos,
                              slip_turn_gain, slip_slope_gain)
     y = np.full((1, 1), z - hx)
     pht, _s, s_inv, nis = kernel.innovation(Pp, h, r, y)
@@ -284,6 +302,11 @@ def warm_up() -> None:
     imu_step(np.zeros((_N, 1)), np.eye(_N), z3, np.array([0.0, 0.0, 9.8]), e3, e3, 0.005, 0.01, 1.0, 1.0,
              1e-3, np.full(6, 0.01), z3.copy(), np.full(_N, 1e6), 9.80665, True, 0.2, 1.0, z3.copy(),
              np.ones(3), 0.2, 1.0, z3.copy(), np.ones(3), 7.8)
+    x = np.zeros((_N, 1))               # the model's parts, as RollFilter calls them from Python
+    transition(x, 0.005, 1.0, 1.0, 1e-3)
+    process_noise(0.005, np.full(6, 0.01), z3.copy())
+    accel_model(x, 9.80665, True)
+    scalar_model(x, ROLL, 1e-4, 9.80665, True, False, 0.2, 1e-3, 0.1, 0.1)
     for kind in (ROLL, PITCH, SPEED, WHEEL_SPEED):
         scalar_step(np.zeros((_N, 1)), np.eye(_N), kind, 0.0, 1e-4, 0.005, 0.01, 1.0, 1.0, 1e-3, np.full(6, 0.01),
                     z3.copy(), np.full(_N, 1e6), 9.80665, True, False, 0.2, 0.1, 0.1, 3.8)
