@@ -206,8 +206,18 @@ class Monitor:
         return last is not None and 0 <= now - last <= self._timeout_ns['speed']
 
     def tick(self, now_ns: int) -> MonitorOutput:
-        """Re-evaluate staleness at `now_ns` on the monitor clock (a tick without new data)."""
+        """Re-evaluate staleness at `now_ns` on the monitor clock (a tick without new data).
+
+        A tick brings no new estimate. While every required input is valid and the level is not
+        SENSOR_FAULT it keeps the figures and the level of the last step (the next input step
+        judges the next estimate); otherwise (an input went silent, or a fault may end) it
+        assesses again, so a silence raises SENSOR_FAULT on the tick that sees it."""
         now = self._arrive(now_ns, now_ns)
+        last = self.last
+        if last is not None and last.level != Level.SENSOR_FAULT and not self.fault_reason(now):
+            out = MonitorOutput(now, last.level, last.risk, last.estimate, 'tick', True, 'ok', [], now)
+            self.last = out
+            return out
         return self._assess(now, now, 'tick', True, 'ok', [])
 
     # ---------------------------------------------------------------- clock

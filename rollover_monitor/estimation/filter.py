@@ -267,6 +267,11 @@ def _vec3(value: Any) -> Optional[np.ndarray]:
     return arr
 
 
+def _unchanging(cov: Any) -> bool:
+    """True for a covariance that cannot change after it is given (see ``_imu_noise``)."""
+    return cov is None or cov is NOT_PROVIDED or (type(cov) is np.ndarray and not cov.flags.writeable)
+
+
 def _cov3(value: Any) -> tuple[bool, Any]:
     """(valid, covariance, None for 'unknown: default noise', or NOT_PROVIDED: disregard)."""
     if value is None:
@@ -325,6 +330,8 @@ class RollFilter:
         self._lag_ns = int(round(cfg.can_max_lag_s * 1e9))
         self._speed_age_ns = int(round(cfg.speed_init_max_age_s * 1e9))
         self.counters = _new_counters()
+        self._state_cache = None          # (key, Estimate) of the last state() (see state())
+        self._noise_memo = None           # (gyro_cov, accel_cov, noise) of the last IMU sample
         self._innov: dict = {}
         #: True: every predict and update through filterpy's ExtendedKalmanFilter with numpy (the
         #: reference formulation); False: the same equations in the compiled kernel (kernel.py)
@@ -372,7 +379,25 @@ class RollFilter:
         self._last_speed = None
 
     def state(self) -> Estimate:
-        """The current estimate (values NaN and ``initialised`` False before initialisation)."""
+        """The current estimate (values NaN and ``initialised`` False before initialisation).
+
+        The same state gives the same (frozen) object: every step replaces the state and
+        covariance arrays (none is changed in place), so the estimate is built again only when
+        they, the stamp or the last specific force changed. The key holds the arrays themselves,
+        so their identities cannot be reused while it stands."""
+        ekf = self._ekf
+        key = (ekf.x, ekf.P, self._stamp, self._last_fy, self._initialised)
+        cached = self._state_cache
+        if cached is not None:
+            k = cached[0]
+            if (k[0] is key[0] and k[1] is key[1] and k[2] == key[2] and k[4] == key[4]
+                    and (k[3] == key[3] or (k[3] != k[3] and key[3] != key[3]))):
+                return cached[1]
+        est = self._build_state()
+        self._state_cache = (key, est)
+        return est
+
+    def _build_state(self) -> Estimate:
         if not self._initialised:
             nan = math.nan
             return Estimate(
@@ -665,8 +690,25 @@ class RollFilter:
             return f'gyro saturated (|w| >= {cfg.gyro_saturation} rad/s)'
         if max(abs(v) for v in accel.tolist()) >= cfg.accel_saturation:
             return f'accel saturated (|f| >= {cfg.accel_saturation} m/s^2)'
-        ok_g, cov_g = _cov3(getattr(sample, 'gyro_cov', None))
-        ok_a, cov_a = _cov3(getattr(sample, 'accel_cov', None))
+        noise = self._imu_noise(getattr(sample, 'gyro_cov', None), getattr(sample, 'accel_cov', None))
+        if isinstance(noise, str):
+            return noise
+        r_gyro, r_accel = noise
+        if self._rot_identity:             # the usual mount: no rotation to apply
+            return int(stamp), gyro, accel, r_gyro, r_accel
+        rot = self._rot
+        return int(stamp), rot @ gyro, rot @ accel, r_gyro, r_accel
+
+    def _imu_noise(self, gyro_cov, accel_cov):
+        """(R of the gyro, R of the accelerometer) in the base frame (None: not provided), or why
+        the covariances are refused. Remembered for covariances that cannot change (read-only
+        arrays, as ``covariance_or_none`` gives, None, NOT_PROVIDED): a sensor sends the same with
+        every sample."""
+        memo = self._noise_memo
+        if memo is not None and gyro_cov is memo[0] and accel_cov is memo[1]:
+            return memo[2]
+        ok_g, cov_g = _cov3(gyro_cov)
+        ok_a, cov_a = _cov3(accel_cov)
         if not ok_g:
             return 'gyro_cov is not a valid 3x3 covariance'
         if not ok_a:
@@ -674,21 +716,22 @@ class RollFilter:
         if cov_g is NOT_PROVIDED and cov_a is NOT_PROVIDED:
             return 'neither angular velocity nor linear acceleration provided (covariance[0] = -1)'
         rot = self._rot
-        if self._rot_identity:             # the usual mount: no rotation to apply
-            r_gyro = None if cov_g is NOT_PROVIDED else (self._r_gyro_default if cov_g is None else cov_g)
-            r_accel = None if cov_a is NOT_PROVIDED else (
-                self._r_accel_default if cov_a is None else cov_a + self._accel_model_var)
-            return int(stamp), gyro, accel, r_gyro, r_accel
         if cov_g is NOT_PROVIDED:
             r_gyro = None
+        elif cov_g is None:
+            r_gyro = self._r_gyro_default
         else:
-            r_gyro = self._r_gyro_default if cov_g is None else rot @ cov_g @ rot.T
+            r_gyro = cov_g if self._rot_identity else rot @ cov_g @ rot.T
         if cov_a is NOT_PROVIDED:
             r_accel = None
+        elif cov_a is None:
+            r_accel = self._r_accel_default
         else:
-            r_accel = (self._r_accel_default if cov_a is None
-                       else rot @ cov_a @ rot.T + self._accel_model_var)
-        return int(stamp), rot @ gyro, rot @ accel, r_gyro, r_accel
+            r_accel = (cov_a if self._rot_identity else rot @ cov_a @ rot.T) + self._accel_model_var
+        noise = (r_gyro, r_accel)
+        if _unchanging(gyro_cov) and _unchanging(accel_cov):
+            self._noise_memo = (gyro_cov, accel_cov, noise)
+        return noise
 
     def _parse_scalar(self, meas: Any, quantity: str):
         cfg = self._cfg

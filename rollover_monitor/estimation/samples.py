@@ -10,6 +10,7 @@ shell can hand over whatever arrived on the wire.
 """
 from __future__ import annotations
 
+import array
 import math
 from dataclasses import dataclass
 from typing import Any, Optional, Sequence
@@ -70,6 +71,29 @@ def covariance_or_none(values: Sequence[float] | np.ndarray | None):
     """
     if values is None:
         return None
+    if ((type(values) is np.ndarray and values.dtype == np.float64 and values.size == 9)
+            or (type(values) is array.array and values.typecode == 'd' and len(values) == 9)):
+        # a message's float64[9] field (rosbags: ndarray, rclpy: array('d')): sensors send the
+        # same covariance with every sample, so equal bytes give the same read-only result
+        key = values.tobytes()
+        hit = _MEMO.get(key, _MISS)
+        if hit is _MISS:
+            hit = _covariance(np.frombuffer(key, dtype=np.float64))
+            if isinstance(hit, np.ndarray):
+                hit.setflags(write=False)
+            if len(_MEMO) >= _MEMO_SIZE:
+                _MEMO.clear()
+            _MEMO[key] = hit
+        return hit
+    return _covariance(values)
+
+
+_MEMO: dict = {}
+_MEMO_SIZE = 64
+_MISS = object()
+
+
+def _covariance(values):
     try:
         if len(values) == 9:           # the usual cases without building an array
             first = float(values[0])

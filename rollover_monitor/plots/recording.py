@@ -5,7 +5,11 @@ sees at a glance when and why the monitor warned.
 Input: a series object with equal-length arrays (``t_ns``, ``level``, ``roll_deg``, ``tilt_deg``,
 ``static_margin_deg``, ``energy_margin_j``, ``time_to_rollover_s``, ``rops_energy_ratio``, ...),
 e.g. ``rollover_monitor.recordings.replay.Series``. Long recordings are drawn as a min/max
-envelope (at most ``MAX_POINTS`` per line) so extremes are never lost.
+envelope (at most ``MAX_POINTS`` per line: two points per bucket, more buckets than an axis has
+pixel columns) so extremes are never lost, and the level as its change points.
+
+Drawing cost is part of every replay: the layout is fixed (margins in inches, no tight-layout
+pass) and the PNGs are written with fast zlib compression.
 """
 from __future__ import annotations
 
@@ -19,12 +23,15 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
-MAX_POINTS = 20000
+MAX_POINTS = 4000      # 2000 buckets: more than the ~1200 pixel columns of an 11-12 inch axis at DPI
 TTR_AXIS_MAX_S = 6.0
 LEVEL_NAMES = ('OK', 'CAUTION', 'WARNING', 'DANGER', 'SENSOR FAULT')
 LEVEL_COLOURS = ('#d9f0d3', '#fff3b0', '#ffc785', '#f4a3a3', '#d0d0d0')
 LEVEL_LINE = ('#2e7d32', '#c9a300', '#e07000', '#c62828', '#606060')
 DPI = 110
+PNG_OPTIONS = {'compress_level': 1}   # zlib level 1: a few times faster than the default, files ~1.5x
+# fixed margins (inches): room for the level names and the two-line y labels on the left and the threshold names on the right
+_LEFT_IN, _RIGHT_IN, _BOTTOM_IN, _TOP_IN = 1.3, 0.85, 0.55, 0.75
 
 
 def _arr(x):
@@ -156,9 +163,17 @@ def _panel_rops(d, ax, rating):
     ax.set_title(f'ROPS rating {rating:.0f} J (OECD Code 6)', fontsize=8, loc='right')
 
 
+def _level_steps(t, level):
+    """The level as (t, level) at its change points (plus the last sample): the same step line."""
+    if len(t) == 0:
+        return t, level
+    keep = np.concatenate([[0], np.flatnonzero(np.diff(level)) + 1, [len(t) - 1]])
+    return t[keep], level[keep]
+
+
 def _panel_levels(d, ax):
     if len(d.t):
-        ax.step(d.t, d.level, where='post', color='k', lw=1.2)
+        ax.step(*_level_steps(d.t, d.level), where='post', color='k', lw=1.2)
     ax.set_yticks(range(5))
     ax.set_yticklabels(LEVEL_NAMES, fontsize=8)
     ax.set_ylim(-0.5, 4.5)
@@ -173,8 +188,10 @@ def _finish(fig, axes, d, path, title):
     axes[-1].set_xlabel('recording time (s)')
     _level_legend(fig, set(int(x) for x in np.unique(d.level)) if len(d.level) else set())
     fig.suptitle(title, x=0.01, ha='left', fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
-    fig.savefig(path, dpi=DPI)
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=_LEFT_IN / w, right=1 - _RIGHT_IN / w, bottom=_BOTTOM_IN / h, top=1 - _TOP_IN / h,
+                        hspace=0.25 if len(axes) > 2 else 0.15)
+    fig.savefig(path, dpi=DPI, pil_kwargs=PNG_OPTIONS)
     plt.close(fig)
 
 

@@ -7,7 +7,6 @@ the current level has been held for `min_hold` seconds, so it does not flicker.
 """
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass
 from enum import IntEnum
@@ -89,42 +88,40 @@ class LevelMachine:
     def peek(self, stamp_ns: int, margin_deg: float, ttr_s: float, energy_margin: float,
              rops_ratio: float, pnr_s: float = math.inf) -> Level:
         """The level ``update`` would publish for these figures, without changing any state."""
-        return copy.copy(self).update(stamp_ns, margin_deg, ttr_s, energy_margin, rops_ratio, False, pnr_s)
+        return self._decide(stamp_ns, margin_deg, ttr_s, energy_margin, rops_ratio, False, pnr_s)[0]
 
     def update(self, stamp_ns: int, margin_deg: float, ttr_s: float, energy_margin: float,
                rops_ratio: float, fault: bool, pnr_s: float = math.inf) -> Level:
-        if self.since_ns is not None and stamp_ns < self.since_ns:
-            self.since_ns = stamp_ns
+        level, since, risk = self._decide(stamp_ns, margin_deg, ttr_s, energy_margin, rops_ratio, fault, pnr_s)
+        if level != self.level:
+            self.transitions += 1
+        self.level, self.since_ns, self._risk = level, since, risk
+        return level
+
+    def _decide(self, stamp_ns, margin_deg, ttr_s, energy_margin, rops_ratio, fault, pnr_s):
+        """(level, since_ns, risk level kept through a fault) after this step; changes nothing."""
+        level, since, risk = self.level, self.since_ns, self._risk
+        if since is not None and stamp_ns < since:
+            since = stamp_ns                  # a new time line: the hold restarts
         if fault:
-            if self.level != Level.SENSOR_FAULT and self.since_ns is not None:
-                self._risk = self.level
-            self._set(Level.SENSOR_FAULT, stamp_ns)
-            return self.level
+            if level != Level.SENSOR_FAULT and since is not None:
+                risk = level
+            return Level.SENSOR_FAULT, stamp_ns, risk
         target = raw_level(self.th, margin_deg, ttr_s, energy_margin, rops_ratio, pnr_s=pnr_s)
-        if self.since_ns is None:
-            self._set(target, stamp_ns)
-            return self.level
-        if self.level == Level.SENSOR_FAULT:
+        if since is None:
+            return target, stamp_ns, risk
+        if level == Level.SENSOR_FAULT:
             # Leave the fault to the level in force before it (held anew), or higher.
-            before = self._risk
-            self._risk = None
-            self._set(target if before is None else max(target, before), stamp_ns)
-            return self.level
-        if target >= self.level:
-            if target != self.level:
-                self._set(target, stamp_ns)
-            return self.level
-        held = (stamp_ns - self.since_ns) * 1e-9 >= self.th.min_hold_s
-        if held:
+            return (target if risk is None else max(target, risk)), stamp_ns, None
+        if target >= level:
+            if target != level:
+                return target, stamp_ns, risk
+            return level, since, risk
+        if (stamp_ns - since) * 1e-9 >= self.th.min_hold_s:
             # Fall only as far as the figures allow with the hysteresis band applied.
             relaxed = raw_level(self.th, margin_deg, ttr_s, energy_margin,
                                 rops_ratio, margin_bonus=self.th.margin_hysteresis_deg,
                                 ttr_bonus=self.th.ttr_hysteresis_s, pnr_s=pnr_s)
-            if relaxed < self.level:
-                self._set(relaxed, stamp_ns)
-        return self.level
-
-    def _set(self, level: Level, stamp_ns: int) -> None:
-        if level != self.level:
-            self.transitions += 1
-        self.level, self.since_ns = level, stamp_ns
+            if relaxed < level:
+                return relaxed, stamp_ns, risk
+        return level, since, risk
