@@ -18,8 +18,8 @@ $(VENV)/.installed: requirements.txt setup.py msgs/install_msgs.py msgs/rollover
 	$(VENV)/bin/pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
 	# setup.cfg puts the executables in lib/rollover_monitor (where ros2 run looks); link them into bin.
 	for f in $(VENV)/lib/rollover_monitor/*; do ln -sf "$$(realpath $$f)" $(VENV)/bin/; done
-	# compile the numba kernels once (filter step, model step, look-ahead) into their caches
-	$(VENV)/bin/python -c "from rollover_monitor.estimation import imu_step; from rollover_monitor.risk import predict_scan; imu_step.warm_up(); predict_scan.warm_up()"
+	# compile the numba kernels once (filter step, model step, risk figures, look-ahead) into their caches
+	$(VENV)/bin/python -c "from rollover_monitor.estimation import imu_step; from rollover_monitor.risk import figures, predict_scan; imu_step.warm_up(); figures.warm_up(); predict_scan.warm_up()"
 	touch $@
 
 env: $(VENV)/.installed

@@ -122,6 +122,7 @@ class Monitor:
         pol = settings.inputs
         self.timeouts = {'imu': pol.imu_timeout_s, 'speed': pol.speed_timeout_s, 'slope': pol.slope_timeout_s}
         self.required = {'imu': True, 'speed': pol.require_speed, 'slope': pol.require_slope}
+        self._required_inputs = tuple(n for n in INPUTS if self.required[n])
         self.expected_hz = {'imu': pol.imu_rate_hz, 'speed': pol.can_rate_hz, 'slope': pol.can_rate_hz}
         self._timeout_ns = {k: int(round(v * 1e9)) for k, v in self.timeouts.items()}
         self._hold_ns = int(round(pol.recovery_hold_s * 1e9))
@@ -330,7 +331,7 @@ class Monitor:
         return [(n, w) for n in INPUTS if (w := self._absent(n, now_ns))]
 
     def fault_reason(self, now_ns: int) -> str:
-        missing = [w for n, w in self.stale_inputs(now_ns) if self.required[n]]
+        missing = [w for n in self._required_inputs if (w := self._absent(n, now_ns))]
         if not self.filter.initialised:
             missing.append('estimator not initialised')
         return '; '.join(missing)
@@ -342,7 +343,7 @@ class Monitor:
         if fault:
             risk = self.risk.assess(now, 0.0, 0.0, 0.0, 0.0, fault=True, fault_reason=fault)
         else:
-            risk = self.risk.assess(now, **risk_inputs(est))
+            risk = self.risk.assess(now, *_risk_args(est))
         if old is not None and risk.level != old:
             self.level_changes.append((now, old, risk.level))
             events.append(f'level {old.name} -> {risk.level.name}')
@@ -497,6 +498,15 @@ def risk_inputs(est: Estimate) -> dict:
             'speed': est.speed, 'yaw_rate': est.yaw_rate, 'pitch': finite(est.pitch),
             'pitch_rate': finite(est.pitch_rate), 'long_accel': finite(est.long_accel),
             'roll_std': est.roll_std, 'speed_std': est.speed_std}
+
+
+def _risk_args(est: Estimate) -> tuple:
+    """``risk_inputs`` as positional arguments, in ``RiskAssessor.assess``'s order."""
+    rr = est.roll_angle_rate
+    p, q, a = est.pitch, est.pitch_rate, est.long_accel
+    return (est.roll, rr if math.isfinite(rr) else est.roll_rate, est.speed, est.yaw_rate, False, '',
+            p if math.isfinite(p) else 0.0, q if math.isfinite(q) else 0.0, a if math.isfinite(a) else 0.0,
+            est.roll_std, est.speed_std)
 
 
 def diagnostic_strings(values: dict) -> dict:

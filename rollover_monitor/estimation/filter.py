@@ -123,7 +123,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from numbers import Integral
-from typing import Any, Optional
+from typing import Any, NamedTuple, Optional
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
@@ -185,13 +185,13 @@ class UpdateResult:
     nis_parts: dict = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
-class Estimate:
+class Estimate(NamedTuple):
     """The filter's state in plain values (base frame, REP-103; NaN while not initialised).
 
     ``roll_rate``/``pitch_rate``/``yaw_rate`` are body rates p, q, r (what a bias-free gyro
     reads); ``roll_angle_rate`` is the Euler rate φ̇.  ``lateral_accel`` = v·r (centripetal,
     +y = left); ``lateral_specific_force`` is the last measured base-y specific force.
+    Immutable (a named tuple: built at every step, so built cheaply).
     """
 
     stamp_ns: Optional[int]
@@ -243,6 +243,8 @@ def _new_counters() -> dict:
 
 
 def _is_stamp(stamp: Any) -> bool:
+    if type(stamp) is int:                 # the usual case, without the ABC check
+        return stamp >= 0
     return isinstance(stamp, Integral) and not isinstance(stamp, bool) and stamp >= 0
 
 
@@ -686,9 +688,11 @@ class RollFilter:
         accel = _vec3(getattr(sample, 'accel', None))
         if accel is None:
             return 'accel is not 3 finite numbers'
-        if max(abs(v) for v in gyro.tolist()) >= cfg.gyro_saturation:
+        gx, gy, gz = gyro.tolist()
+        if max(abs(gx), abs(gy), abs(gz)) >= cfg.gyro_saturation:
             return f'gyro saturated (|w| >= {cfg.gyro_saturation} rad/s)'
-        if max(abs(v) for v in accel.tolist()) >= cfg.accel_saturation:
+        ax, ay, az = accel.tolist()
+        if max(abs(ax), abs(ay), abs(az)) >= cfg.accel_saturation:
             return f'accel saturated (|f| >= {cfg.accel_saturation} m/s^2)'
         noise = self._imu_noise(getattr(sample, 'gyro_cov', None), getattr(sample, 'accel_cov', None))
         if isinstance(noise, str):

@@ -6,14 +6,14 @@ import math
 from dataclasses import dataclass, field
 
 from rollover_monitor.physics.model import RolloverModel
-from rollover_monitor.risk import heading_tilt
+from rollover_monitor.risk import figures, heading_tilt
 from rollover_monitor.risk.confirm import Confirm, WarningSettings
 from rollover_monitor.risk.levels import Level, LevelMachine, Thresholds
 from rollover_monitor.risk.predict import PredictionSettings, Predictor, TipAxis
 from rollover_monitor.risk.prediction_schedule import PredictionSchedule
 from rollover_monitor.risk.rops_table import RopsEnergyTable
 from rollover_monitor.physics.axis3d import SIDES, planar_section
-from rollover_monitor.risk.stability import G, TipGeometry, TipGeometry3D, effective_tilt
+from rollover_monitor.risk.stability import G, TipGeometry, TipGeometry3D
 from rollover_monitor.standards.oecd_code6 import rops_rating
 
 
@@ -55,6 +55,7 @@ class RiskAssessor:
     def __init__(self, tractor, thresholds: Thresholds | None = None, advice: SpeedAdvice | None = None,
                  model: RolloverModel | None = None, prediction: PredictionSettings | None = None,
                  warning: WarningSettings | None = None, prediction_rate_hz: float = 50.0):
+        figures.warm_up()           # compiled figures loaded (or compiled once) before the first step
         self.tractor = tractor
         self.geo = TipGeometry(tractor)
         self.model = model or RolloverModel.preset(tractor, 'mixed')
@@ -104,23 +105,23 @@ class RiskAssessor:
             sign = 1.0 if st.side == 'right' else -1.0
             table, section_tip = self.tables3d[st.side]
             slope = RopsEnergyTable.slope_of(st.section_tilt, section_tip)
+            margin = geo.tip_angle - tilt
+            barrier = geo.barrier(tilt, g_eff)
+            kinetic = geo.kinetic(rate)
+            energy_margin = barrier - kinetic
+            # time to rollover: the free pendulum about the tipping axis, or the heading sweeping
+            # the slope into roll (a turn on a slope), whichever comes first
+            ttr = min(geo.time_to_tip(tilt, rate, g_eff),
+                      heading_tilt.time_to_tip(roll, pitch, speed, yaw_rate, geo.tip_angle, long_accel))
+            tilt_rate = sign * heading_tilt.tilt_rate(roll, pitch, speed, yaw_rate, long_accel)
+            e_rops, continuous = table.lookup(slope, max(kinetic - barrier, 0.0))
         else:
-            phi_eff, g_eff = effective_tilt(roll, speed, yaw_rate)
-            sign = 1.0 if phi_eff >= 0 else -1.0
-            tilt = abs(phi_eff)
-            rate = sign * roll_rate                      # positive: tipping further
-            geo, table = self.geo, self.table
-            slope = RopsEnergyTable.slope_of(roll, self.geo.tip_angle)
-        margin = geo.tip_angle - tilt
-        barrier = geo.barrier(tilt, g_eff)
-        kinetic = geo.kinetic(rate)
-        energy_margin = barrier - kinetic
-        # time to rollover: the free pendulum about the tipping axis, or the heading sweeping the
-        # slope into roll (a turn on a slope), whichever comes first
-        ttr = min(geo.time_to_tip(tilt, rate, g_eff),
-                  heading_tilt.time_to_tip(roll, pitch, speed, yaw_rate, geo.tip_angle, long_accel))
-        tilt_rate = sign * heading_tilt.tilt_rate(roll, pitch, speed, yaw_rate, long_accel)
-        e_rops, continuous = table.lookup(slope, max(kinetic - barrier, 0.0))
+            # the same figures about the planar tipping line, in one compiled call (figures.py)
+            g, t = self.geo, self.table
+            (sign, tilt, margin, energy_margin, _over, ttr, tilt_rate, e_rops, continuous) = figures.planar_figures(
+                float(roll), float(roll_rate), float(speed), float(yaw_rate), float(pitch), float(long_accel),
+                g.tip_angle, g.arm, g.inertia, g.mass, t.e_rops, t.continuous, t._ds, t._dk)
+            continuous = bool(continuous)
         ratio = e_rops / self.rating
         margin_deg = math.degrees(margin)
         pred = self.schedule.get(stamp_ns, roll, roll_rate, speed, yaw_rate, pitch)

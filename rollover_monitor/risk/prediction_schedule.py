@@ -46,8 +46,9 @@ class PredictionSchedule:
             self.held = True
             self.predictor.track(stamp_ns, roll, roll_rate, speed, yaw_rate, pitch)
             ttp = pred.time_to_pnr_s
-            if 0.0 < ttp < math.inf:
-                ttp = max(ttp - (stamp_ns - self._pred_ns) * 1e-9, 0.0)
+            if not 0.0 < ttp < math.inf:
+                return pred                      # no PNR ahead, or past it: nothing to count down
+            ttp = max(ttp - (stamp_ns - self._pred_ns) * 1e-9, 0.0)
             return Prediction(ttp, pred.safe_speed_factor, pred.max_yaw_rate, pred.ltr, pred.peak_ltr)
         self.held = False
         pred = self.predictor.update(stamp_ns, roll, roll_rate, speed, yaw_rate, pitch)

@@ -18,19 +18,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rollover_monitor.risk import figures
 from rollover_monitor.physics.axis3d import SIDES, SideAxes, inertia_about_axis, rotate_about, tilt_about
 
-G = 9.80665
+G = figures.G
 
-# Gauss-Legendre nodes for the time-to-tip integral (fixed: deterministic and cheap).
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(24)
 
 
 def effective_tilt(roll: float, speed: float, yaw_rate: float) -> tuple[float, float]:
     """(phi_eff, g_eff): tilt of the effective gravity in the body (rad, signed) and its size (m/s^2)."""
-    gy = G * math.sin(roll) + speed * yaw_rate
-    gz = G * math.cos(roll)
-    return math.atan2(gy, gz), math.hypot(gy, gz)
+    return figures.effective_tilt(float(roll), float(speed), float(yaw_rate))
 
 
 class TipGeometry:
@@ -40,8 +37,8 @@ class TipGeometry:
         d = tractor.cm - tractor.lower_wheel_edge
         self.arm = float(math.hypot(d[0], d[1]))          # |P1 -> cm|
         self.tip_angle = float(math.atan2(d[0], d[1]))    # rad from upright
-        self.inertia = tractor.inertia_about(tractor.lower_wheel_edge)
-        self.mass = tractor.mass
+        self.inertia = float(tractor.inertia_about(tractor.lower_wheel_edge))
+        self.mass = float(tractor.mass)
 
     @classmethod
     def about(cls, arm: float, tip_angle: float, inertia: float, mass: float) -> 'TipGeometry':
@@ -52,33 +49,18 @@ class TipGeometry:
 
     def barrier(self, tilt: float, g_eff: float = G) -> float:
         """Potential-energy barrier (J) left between tilt (rad, >= 0 towards the tipping side) and the tip."""
-        margin = self.tip_angle - tilt
-        if margin <= 0:
-            return 0.0
-        return self.mass * g_eff * self.arm * (1.0 - math.cos(margin))
+        return figures.barrier(self.tip_angle, self.arm, self.mass, float(tilt), float(g_eff))
 
     def kinetic(self, rate_towards_tip: float) -> float:
         """Rotational kinetic energy (J) about P1 of a roll rate towards the tipping side (0 if away)."""
-        w = max(rate_towards_tip, 0.0)
-        return 0.5 * self.inertia * w * w
+        return figures.kinetic(self.inertia, float(rate_towards_tip))
 
     def time_to_tip(self, tilt: float, rate: float, g_eff: float = G, horizon: float = 10.0) -> float:
         """Seconds until the cm passes over P1, following the pendulum about P1 with the current
         effective gravity held (eq. 5.4 with energy conservation). inf if it falls back first or
         takes longer than `horizon`; 0 if already past the tip."""
-        margin = self.tip_angle - tilt
-        if margin <= 0:
-            return 0.0
-        if rate <= 0:
-            return math.inf
-        k = 2.0 * self.mass * g_eff * self.arm / self.inertia
-        # omega(theta)^2 = rate^2 - k (cos(tip - theta) - cos(tip - tilt)) for theta in [tilt, tip]
-        if rate * rate - k * (1.0 - math.cos(margin)) <= 1e-12:
-            return math.inf
-        theta = tilt + (_GL_X + 1.0) * 0.5 * margin
-        w2 = rate * rate - k * (np.cos(self.tip_angle - theta) - math.cos(margin))
-        t = float(0.5 * margin * np.sum(_GL_W / np.sqrt(np.maximum(w2, 1e-12))))
-        return t if t <= horizon else math.inf
+        return figures.pendulum_time_to_tip(self.tip_angle, self.arm, self.inertia, self.mass, float(tilt),
+                                            float(rate), float(g_eff), float(horizon))
 
 
 # ---------------------------------------------------------------- 3D tipping axis
