@@ -595,3 +595,20 @@ def test_no_acceleration_provided_defers_initialisation():
     assert not filt.initialised and filt.counters['accel_disregarded'] == 10
     both = RollFilter().update_imu(ImuSample(0, [0, 0, 0], [0, 0, G], gyro_cov=NOT_PROVIDED, accel_cov=NOT_PROVIDED))
     assert not both.accepted and both.reason == 'invalid'
+
+
+def test_a_covariance_changed_in_place_is_read_again():
+    """The IMU noise is remembered only for covariances that cannot change (read-only arrays, as
+    covariance_or_none gives): a caller's own array changed between samples is read again."""
+    import numpy as np
+    f = RollFilter()
+    cov = np.diag([1e-4, 1e-4, 1e-4])
+    s0 = ImuSample(0, [0.0, 0.0, 0.0], [0.0, 0.0, 9.80665], gyro_cov=cov)
+    assert f._parse_imu(s0)[3][0, 0] == pytest.approx(1e-4)
+    cov[0, 0] = 4e-4
+    assert f._parse_imu(ImuSample(5_000_000, [0.0, 0.0, 0.0], [0.0, 0.0, 9.80665], gyro_cov=cov))[3][0, 0] \
+        == pytest.approx(4e-4)
+    ro = covariance_or_none(np.array([2e-4, 0, 0, 0, 2e-4, 0, 0, 0, 2e-4]))
+    assert ro is covariance_or_none(np.array([2e-4, 0, 0, 0, 2e-4, 0, 0, 0, 2e-4]))   # same bytes, same result
+    assert not ro.flags.writeable
+    assert covariance_or_none(np.array([-1.0] + [0.0] * 8)) == NOT_PROVIDED

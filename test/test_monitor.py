@@ -194,3 +194,16 @@ def test_prediction_runs_on_the_output_grid_and_at_every_level_change():
     assert m.risk.schedule.runs < len(seq) / 2             # 50 Hz grid against a 200 Hz IMU, plus the changes
     again, _ = _tipping_run(make(output_rate_hz=50.0))
     assert again == seq                             # deterministic: the same inputs, the same steps
+
+
+def test_a_tick_keeps_the_last_figures_while_inputs_are_valid():
+    """A tick brings no estimate: with every input valid it keeps the level and figures of the last
+    step (the trend windows and the level's hold see input steps only), and it still raises
+    SENSOR_FAULT on the tick that finds the IMU silent."""
+    m = make()
+    out, last = run_level_ok(m)
+    ticked = m.tick(last + 20 * MS)
+    assert ticked.source == 'tick' and ticked.level == out.level
+    assert ticked.risk is out.risk and ticked.estimate is out.estimate
+    assert ticked.clock_ns == last + 20 * MS
+    assert m.tick(last + 101 * MS).level == Level.SENSOR_FAULT

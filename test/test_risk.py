@@ -138,3 +138,44 @@ def test_peek_tells_the_level_without_changing_it():
     assert lm.peek(10_000_000, 5.0, math.inf, 1e4, 0.1) == Level.WARNING
     assert lm.level == Level.OK and lm.transitions == 0
     assert lm.update(10_000_000, 5.0, math.inf, 1e4, 0.1, False) == Level.WARNING
+
+
+def test_compiled_figures_equal_independent_formulations(tractor):
+    """figures.py against formulations written apart from it: the pendulum time by scipy's
+    adaptive quadrature of the energy integral, the heading sweep on a numpy grid, the ROPS table
+    by scipy's bilinear interpolator, the planar call against its parts."""
+    from scipy.integrate import quad
+    from scipy.interpolate import RegularGridInterpolator
+    from rollover_monitor.risk import figures
+    from rollover_monitor.risk.rops_table import RopsEnergyTable
+
+    geo = TipGeometry(tractor)
+    tilt, rate = geo.tip_angle - math.radians(12), 1.5
+    k = 2.0 * geo.mass * G * geo.arm / geo.inertia
+
+    def dt_dtheta(theta):
+        return 1.0 / math.sqrt(rate ** 2 - k * (math.cos(geo.tip_angle - theta) - math.cos(geo.tip_angle - tilt)))
+    t_quad = quad(dt_dtheta, tilt, geo.tip_angle)[0]
+    assert figures.pendulum_time_to_tip(geo.tip_angle, geo.arm, geo.inertia, geo.mass, tilt, rate, G, 10.0) \
+        == pytest.approx(t_quad, rel=1e-6)
+
+    roll, pitch, v, r = math.radians(10), math.radians(44), 4.0, 0.3     # a turn across a steep slope
+    t = np.arange(0.0, 10.0 + 1e-9, 0.02)
+    gx, gy, gz = -G * math.sin(pitch), G * math.sin(roll) * math.cos(pitch), G * math.cos(roll) * math.cos(pitch)
+    eff = np.abs(np.arctan2(math.hypot(gx, gy) * np.sin(math.atan2(gy, gx) - r * t) + v * r, gz))
+    first = int(np.flatnonzero(eff >= geo.tip_angle)[0])
+    assert first > 0
+    got = figures.heading_time_to_tip(roll, pitch, v, r, geo.tip_angle, 0.0, 10.0)
+    assert t[first - 1] <= got <= t[first]
+
+    table = RopsEnergyTable(RolloverModel.preset(tractor, 'mixed'))
+    interp = RegularGridInterpolator((table.slopes, table.kes), table.e_rops)
+    for slope, ke in ((0.21, 1234.0), (0.05, 0.0), (0.3, 19000.0)):
+        assert table.lookup(slope, ke)[0] == pytest.approx(float(interp([[slope, ke]])[0]), rel=1e-12)
+
+    out = figures.planar_figures(roll, 0.4, v, r, pitch, 0.0, geo.tip_angle, geo.arm, geo.inertia, geo.mass,
+                                 table.e_rops, table.continuous, table._ds, table._dk)
+    sign, tilt_eff, margin, energy_margin = out[0], out[1], out[2], out[3]
+    phi, g_eff = effective_tilt(roll, v, r)
+    assert sign == 1.0 and tilt_eff == pytest.approx(abs(phi)) and margin == pytest.approx(geo.tip_angle - abs(phi))
+    assert energy_margin == pytest.approx(geo.barrier(abs(phi), g_eff) - geo.kinetic(0.4))
