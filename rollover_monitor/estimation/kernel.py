@@ -92,9 +92,29 @@ def _inv(S):
 
 
 @njit(cache=True)
+def _pht(P, H):
+    """P Hᵀ over the non-zero elements of H (a measurement Jacobian is sparse): the same sums in
+    the same order as the dense product, without the zero terms."""
+    n = P.shape[0]
+    m, k = H.shape
+    out = np.zeros((n, m))
+    for r in range(m):
+        for c in range(k):
+            h = H[r, c]
+            if h != 0.0:
+                for i in range(n):
+                    out[i, r] += P[i, c] * h
+    return out
+
+
+@njit(cache=True)
 def predict_covariance(P, F, Q, var_cap):
-    """``F P Fᵀ + Q``; variances above ``var_cap`` scaled down (P·s·sᵀ); symmetrised."""
-    Pn = _mmt(_mm(F, P), F) + Q
+    """``F P Fᵀ + Q``; variances above ``var_cap`` scaled down (P·s·sᵀ); symmetrised.
+
+    F (the transition's Jacobian) is the identity plus a few terms, so both products run over
+    its non-zero elements: ``F (F P)ᵀ`` is ``(F P Fᵀ)ᵀ`` for a symmetric P, and the result is
+    symmetrised anyway."""
+    Pn = _mm(F, _mm(F, P).T) + Q
     n = Pn.shape[0]
     over = False
     for i in range(n):
@@ -117,7 +137,7 @@ def predict_covariance(P, F, Q, var_cap):
 @njit(cache=True)
 def innovation(P, H, R, y):
     """(P Hᵀ, S = H P Hᵀ + R, S⁻¹, NIS = yᵀ S⁻¹ y) of innovation ``y``."""
-    PHT = _mmt(P, H)
+    PHT = _pht(P, H)
     S = _mm(H, PHT) + R
     S_inv = _inv(S)
     m = S.shape[0]
@@ -130,11 +150,16 @@ def innovation(P, H, R, y):
 
 @njit(cache=True)
 def joseph_update(x, P, PHT, S_inv, H, R, y):
-    """(x + K y, (I − K H) P (I − K H)ᵀ + K R Kᵀ) with K = P Hᵀ S⁻¹."""
+    """(x + K y, (I − K H) P (I − K H)ᵀ + K R Kᵀ) with K = P Hᵀ S⁻¹.
+
+    The Joseph form, grouped so that no n x n product is formed: with H P = (P Hᵀ)ᵀ,
+    ``A = (I − K H) P = P − K (P Hᵀ)ᵀ`` and ``A (I − K H)ᵀ + K R Kᵀ = A + (K R − A Hᵀ) Kᵀ``
+    (the same expression for any K; A Hᵀ over the non-zero elements of H)."""
     K = _mm(PHT, S_inv)
     xn = x + _mm(K, y)
-    I_KH = np.eye(P.shape[0]) - _mm(K, H)
-    Pn = _mmt(_mm(I_KH, P), I_KH) + _mmt(_mm(K, R), K)
+    A = P - _mmt(K, PHT)
+    M = _mm(K, R) - _pht(A, H)
+    Pn = A + _mmt(M, K)
     return xn, Pn
 
 

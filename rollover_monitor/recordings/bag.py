@@ -15,7 +15,7 @@ from __future__ import annotations
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
+from typing import Iterator, NamedTuple
 
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
@@ -76,8 +76,9 @@ class TopicInfo:
     digest: str = ''
 
 
-@dataclass(frozen=True)
-class BagMessage:
+class BagMessage(NamedTuple):
+    """One message as stored (immutable; one per message read, so built cheaply)."""
+
     topic: str            # remapped name
     msgtype: str
     log_ns: int           # the bag's receive time stamp
