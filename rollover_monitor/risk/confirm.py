@@ -88,6 +88,8 @@ class WindowMax:
 
     def peek(self, stamp_ns: int, value: float) -> float:
         """What ``update`` would return for this value, without changing the window."""
+        if value == math.inf:
+            return value                   # the largest whatever the window holds (no PNR now)
         q = self._q
         if self._start is None or (q and stamp_ns < q[-1][0]):
             start, held = stamp_ns, []
