@@ -27,7 +27,6 @@ one output period (20 ms at 50 Hz) later than with a look-ahead after every samp
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -188,7 +187,7 @@ class Monitor:
         # the value on the IMU's time line by the IMU's current stamp offset.
         imu_off = self._imu_offset_ns
         if imu_off and _stamp_int(meas.stamp_ns) is not None and meas.stamp_ns + imu_off >= 0:
-            meas = dataclasses.replace(meas, stamp_ns=int(meas.stamp_ns) + imu_off)
+            meas = ScalarMeasurement(int(meas.stamp_ns) + imu_off, meas.quantity, meas.value, getattr(meas, 'variance', None))
         res = self.filter.update_scalar(meas)
         if res.accepted and ground:
             self._last_ground_speed_ns = now
