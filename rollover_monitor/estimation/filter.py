@@ -121,9 +121,9 @@ Timing, gating, validation
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from numbers import Integral
-from typing import Any, NamedTuple, Optional
+from types import MappingProxyType
+from typing import Any, Mapping, NamedTuple, Optional
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
@@ -166,9 +166,11 @@ _SCALAR_KIND = {'roll': imu_step.ROLL, 'pitch': imu_step.PITCH, 'wheel_speed': i
                 'speed': imu_step.SPEED, 'ground_speed': imu_step.SPEED}
 
 
-@dataclass(frozen=True)
-class UpdateResult:
-    """What one ``update_*`` call did.
+_NO_PARTS = MappingProxyType({})
+
+
+class UpdateResult(NamedTuple):
+    """What one ``update_*`` call did (immutable; one per sample, so built cheaply).
 
     ``reason``: 'ok', 'initialised', 'gated', 'invalid', 'time_reset', 'not_initialised',
     'out_of_window', 'numerical_reset'.  ``accepted`` is True when the sample was fused
@@ -182,7 +184,7 @@ class UpdateResult:
     nis: Optional[float] = None
     detail: str = ''
     gated: tuple = ()
-    nis_parts: dict = field(default_factory=dict)
+    nis_parts: Mapping = _NO_PARTS
 
 
 class Estimate(NamedTuple):
