@@ -100,6 +100,8 @@ class _InputState:
 
 def _stamp_int(stamp) -> int | None:
     """A non-negative integer stamp, or None."""
+    if type(stamp) is int:                  # the usual case
+        return stamp if stamp >= 0 else None
     if isinstance(stamp, bool):
         return None
     try:
