@@ -491,23 +491,25 @@ class Monitor:
         return Diagnostic(f'{node}: rollover risk', level, msg, hw, diagnostic_strings(values))
 
 
-def risk_inputs(est: Estimate) -> dict:
-    """The arguments of ``RiskAssessor.assess`` (after the stamp) from an initialised estimate."""
-    def finite(v):
-        return v if math.isfinite(v) else 0.0
-    return {'roll': est.roll, 'roll_rate': est.roll_angle_rate if math.isfinite(est.roll_angle_rate) else est.roll_rate,
-            'speed': est.speed, 'yaw_rate': est.yaw_rate, 'pitch': finite(est.pitch),
-            'pitch_rate': finite(est.pitch_rate), 'long_accel': finite(est.long_accel),
-            'roll_std': est.roll_std, 'speed_std': est.speed_std}
+_RISK_ARGS = ('roll', 'roll_rate', 'speed', 'yaw_rate', 'fault', 'fault_reason', 'pitch', 'pitch_rate',
+              'long_accel', 'roll_std', 'speed_std')     # RiskAssessor.assess's order, after the stamp
 
 
 def _risk_args(est: Estimate) -> tuple:
-    """``risk_inputs`` as positional arguments, in ``RiskAssessor.assess``'s order."""
+    """The positional arguments of ``RiskAssessor.assess`` (after the stamp) from an initialised
+    estimate: the Euler roll rate where finite, unknown pitch terms as 0, no fault."""
     rr = est.roll_angle_rate
     p, q, a = est.pitch, est.pitch_rate, est.long_accel
     return (est.roll, rr if math.isfinite(rr) else est.roll_rate, est.speed, est.yaw_rate, False, '',
             p if math.isfinite(p) else 0.0, q if math.isfinite(q) else 0.0, a if math.isfinite(a) else 0.0,
             est.roll_std, est.speed_std)
+
+
+def risk_inputs(est: Estimate) -> dict:
+    """The figures ``RiskAssessor.assess`` takes from an initialised estimate, by name."""
+    d = dict(zip(_RISK_ARGS, _risk_args(est)))
+    del d['fault'], d['fault_reason']
+    return d
 
 
 def diagnostic_strings(values: dict) -> dict:

@@ -612,3 +612,17 @@ def test_a_covariance_changed_in_place_is_read_again():
     assert ro is covariance_or_none(np.array([2e-4, 0, 0, 0, 2e-4, 0, 0, 0, 2e-4]))   # same bytes, same result
     assert not ro.flags.writeable
     assert covariance_or_none(np.array([-1.0] + [0.0] * 8)) == NOT_PROVIDED
+
+
+def test_a_remembered_covariance_path_still_refuses_bad_covariances():
+    """Bad covariances from a message's float64[9] (the remembered path) are refused and counted,
+    every time they come, never taken as the default noise."""
+    import numpy as np
+    f = RollFilter()
+    for k, bad in enumerate(([np.inf, 0, 0, 0, 1e-4, 0, 0, 0, 1e-4], [-1e-4, 0, 0, 0, 1e-4, 0, 0, 0, 1e-4])):
+        for i in range(2):
+            cov = covariance_or_none(np.array(bad, dtype=float))
+            res = f.update_imu(ImuSample((2 * k + i) * 5_000_000, [0.0, 0.0, 0.0], [0.0, 0.0, 9.80665],
+                                         gyro_cov=cov))
+            assert res.reason == 'invalid' and 'gyro_cov' in res.detail
+    assert f.counters['imu_invalid'] == 4 and not f.initialised

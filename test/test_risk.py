@@ -174,7 +174,7 @@ def test_compiled_figures_equal_independent_formulations(tractor):
         assert table.lookup(slope, ke)[0] == pytest.approx(float(interp([[slope, ke]])[0]), rel=1e-12)
 
     out = figures.planar_figures(roll, 0.4, v, r, pitch, 0.0, geo.tip_angle, geo.arm, geo.inertia, geo.mass,
-                                 table.e_rops, table.continuous, table._ds, table._dk)
+                                 table.e_rops, table.continuous, table.slope_step, table.ke_step)
     sign, tilt_eff, margin, energy_margin = out[0], out[1], out[2], out[3]
     phi, g_eff = effective_tilt(roll, v, r)
     assert sign == 1.0 and tilt_eff == pytest.approx(abs(phi)) and margin == pytest.approx(geo.tip_angle - abs(phi))

@@ -334,7 +334,6 @@ class RollFilter:
         self._lag_ns = int(round(cfg.can_max_lag_s * 1e9))
         self._speed_age_ns = int(round(cfg.speed_init_max_age_s * 1e9))
         self.counters = _new_counters()
-        self._state_cache = None          # (key, Estimate) of the last state() (see state())
         self._noise_memo = None           # (gyro_cov, accel_cov, noise) of the last IMU sample
         self._innov: dict = {}
         #: True: every predict and update through filterpy's ExtendedKalmanFilter with numpy (the
@@ -383,25 +382,7 @@ class RollFilter:
         self._last_speed = None
 
     def state(self) -> Estimate:
-        """The current estimate (values NaN and ``initialised`` False before initialisation).
-
-        The same state gives the same (frozen) object: every step replaces the state and
-        covariance arrays (none is changed in place), so the estimate is built again only when
-        they, the stamp or the last specific force changed. The key holds the arrays themselves,
-        so their identities cannot be reused while it stands."""
-        ekf = self._ekf
-        key = (ekf.x, ekf.P, self._stamp, self._last_fy, self._initialised)
-        cached = self._state_cache
-        if cached is not None:
-            k = cached[0]
-            if (k[0] is key[0] and k[1] is key[1] and k[2] == key[2] and k[4] == key[4]
-                    and (k[3] == key[3] or (k[3] != k[3] and key[3] != key[3]))):
-                return cached[1]
-        est = self._build_state()
-        self._state_cache = (key, est)
-        return est
-
-    def _build_state(self) -> Estimate:
+        """The current estimate (values NaN and ``initialised`` False before initialisation)."""
         if not self._initialised:
             nan = math.nan
             return Estimate(

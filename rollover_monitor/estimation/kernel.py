@@ -92,19 +92,10 @@ def _inv(S):
 
 
 @njit(cache=True)
-def _pht(P, H):
-    """P Hᵀ over the non-zero elements of H (a measurement Jacobian is sparse): the same sums in
-    the same order as the dense product, without the zero terms."""
-    n = P.shape[0]
-    m, k = H.shape
-    out = np.zeros((n, m))
-    for r in range(m):
-        for c in range(k):
-            h = H[r, c]
-            if h != 0.0:
-                for i in range(n):
-                    out[i, r] += P[i, c] * h
-    return out
+def _pht(A, H):
+    """A Hᵀ as ``(H Aᵀ)ᵀ``, so that ``_mm`` runs over the non-zero elements of H (a measurement
+    Jacobian is sparse): the same products summed in the same order as the dense A Hᵀ."""
+    return np.ascontiguousarray(_mm(H, A.T).T)
 
 
 @njit(cache=True)

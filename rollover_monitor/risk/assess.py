@@ -118,9 +118,9 @@ class RiskAssessor:
         else:
             # the same figures about the planar tipping line, in one compiled call (figures.py)
             g, t = self.geo, self.table
-            (sign, tilt, margin, energy_margin, _over, ttr, tilt_rate, e_rops, continuous) = figures.planar_figures(
+            (sign, tilt, margin, energy_margin, ttr, tilt_rate, e_rops, continuous) = figures.planar_figures(
                 float(roll), float(roll_rate), float(speed), float(yaw_rate), float(pitch), float(long_accel),
-                g.tip_angle, g.arm, g.inertia, g.mass, t.e_rops, t.continuous, t._ds, t._dk)
+                g.tip_angle, g.arm, g.inertia, g.mass, t.e_rops, t.continuous, t.slope_step, t.ke_step)
             continuous = bool(continuous)
         ratio = e_rops / self.rating
         margin_deg = math.degrees(margin)

@@ -144,8 +144,8 @@ def table_lookup(e_tab, c_tab, slope_step, ke_step, slope, ke_at_tip):
 def planar_figures(roll, roll_rate, speed, yaw_rate, pitch, long_accel, tip_angle, arm, inertia, mass,
                    e_tab, c_tab, slope_step, ke_step):
     """The figures of the planar tipping line (the side the effective tilt leans to). Returns
-    ``(sign, tilt, margin, energy_margin, kinetic - barrier, time_to_rollover, tilt_rate, e_rops,
-    continuous)``; sign +1: the right side, -1: the left."""
+    ``(sign, tilt, margin, energy_margin, time_to_rollover, tilt_rate, e_rops, continuous)``;
+    sign +1: the right side, -1: the left."""
     phi_eff, g_eff = effective_tilt(roll, speed, yaw_rate)
     sign = 1.0 if phi_eff >= 0 else -1.0
     tilt = abs(phi_eff)
@@ -158,7 +158,7 @@ def planar_figures(roll, roll_rate, speed, yaw_rate, pitch, long_accel, tip_angl
     tilt_rate = sign * heading_tilt_rate(roll, pitch, speed, yaw_rate, long_accel)
     slope = min(abs(roll), tip_angle - _HALF_DEG)
     e_rops, continuous = table_lookup(e_tab, c_tab, slope_step, ke_step, slope, max(kin - bar, 0.0))
-    return sign, tilt, margin, bar - kin, kin - bar, ttr, tilt_rate, e_rops, continuous
+    return sign, tilt, margin, bar - kin, ttr, tilt_rate, e_rops, continuous
 
 
 _warm = False

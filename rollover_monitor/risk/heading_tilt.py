@@ -22,8 +22,6 @@ from __future__ import annotations
 
 from rollover_monitor.risk import figures
 
-_STEP_S = figures.HEADING_STEP_S
-
 
 def tilt_rate(roll: float, pitch: float, speed: float, yaw_rate: float, long_accel: float = 0.0) -> float:
     """Rate (rad/s, signed like roll) of the effective tilt driven by the heading and the push."""

@@ -25,12 +25,12 @@ class RopsEnergyTable:
         res = energy_chain(model, self.slopes[:, None], omega0=omega0[None, :])
         self.e_rops = np.ascontiguousarray(res.e_rops, dtype=float)
         self.continuous = np.ascontiguousarray(res.continuous, dtype=float)
-        self._ds = float(self.slopes[1] - self.slopes[0])
-        self._dk = float(self.kes[1] - self.kes[0])
+        self.slope_step = float(self.slopes[1] - self.slopes[0])      # rad
+        self.ke_step = float(self.kes[1] - self.kes[0])              # J
 
     def lookup(self, slope: float, ke_at_tip: float) -> tuple[float, bool]:
         """(E_ROPS in J, continuous rolling?) for a rollover down `slope` (rad) with `ke_at_tip` J."""
-        e, c = figures.table_lookup(self.e_rops, self.continuous, self._ds, self._dk, float(slope), float(ke_at_tip))
+        e, c = figures.table_lookup(self.e_rops, self.continuous, self.slope_step, self.ke_step, float(slope), float(ke_at_tip))
         return float(e), bool(c)
 
     @staticmethod
