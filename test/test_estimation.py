@@ -626,3 +626,40 @@ def test_a_remembered_covariance_path_still_refuses_bad_covariances():
                                          gyro_cov=cov))
             assert res.reason == 'invalid' and 'gyro_cov' in res.detail
     assert f.counters['imu_invalid'] == 4 and not f.initialised
+
+
+def test_the_estimate_is_its_definitions_of_the_state_and_covariance():
+    """state() (one compiled call) gives the Euler roll rate, v r and the standard deviations as the
+    module docstring defines them, recomputed here with numpy from x and P, on a turning, pitched
+    run; and a sample the compiled step hands back (a gated gyro) leaves x and P as they were."""
+    import numpy as np
+    from rollover_monitor.estimation.filter import I_BX, I_P, I_PITCH, I_Q, I_R, I_ROLL, I_S, I_V
+    f = RollFilter()
+    t = 0
+    for k in range(400):
+        t = k * 5_000_000
+        roll, pitch = 0.2 + 0.001 * k, -0.15
+        f.update_imu(ImuSample(t, [0.05, 0.02, 0.3], [9.80665 * math.sin(pitch) * -1.0,
+                                                      9.80665 * math.sin(roll) * math.cos(pitch) + 0.6,
+                                                      9.80665 * math.cos(roll) * math.cos(pitch)]))
+    est = f.state()
+    x, P = f._ekf.x[:, 0].copy(), f.covariance()
+    phi, th = x[I_ROLL], x[I_PITCH]
+    euler = x[I_P] + np.tan(th) * (x[I_Q] * np.sin(phi) + x[I_R] * np.cos(phi))
+    assert est.roll == x[I_ROLL] and est.pitch == x[I_PITCH] and est.speed == x[I_V]
+    assert est.roll_angle_rate == pytest.approx(euler, rel=1e-12, abs=1e-15)
+    assert est.lateral_accel == pytest.approx(x[I_V] * x[I_R], rel=1e-12, abs=1e-15)
+    assert est.roll_std == pytest.approx(np.sqrt(P[I_ROLL, I_ROLL]), rel=1e-12)
+    assert est.pitch_std == pytest.approx(np.sqrt(P[I_PITCH, I_PITCH]), rel=1e-12)
+    assert est.speed_std == pytest.approx(np.sqrt(P[I_V, I_V]), rel=1e-12)
+    assert est.roll_rate_std == pytest.approx(np.sqrt(P[I_P, I_P]), rel=1e-12)
+    assert list(est.gyro_bias) == list(x[I_BX:I_BX + 3]) and est.wheel_slip == x[I_S]
+    # the in-place step writes nothing when it hands a sample back (a gyro spike outside the gate)
+    from rollover_monitor.estimation import imu_step
+    ekf, adaptive = f._ekf, f._adaptive
+    arrays = (ekf.x, ekf.P, f._rate_psd_extra, *adaptive['rate'], *adaptive['accel'])
+    before = [a.copy() for a in arrays]
+    status, nis_g, _ = imu_step.imu_step_into(*arrays, np.array([3.0, 0.02, 0.3]), np.array([0.0, 1.0, 9.7]),
+                                              f._r_gyro_default, f._r_accel_default, 0.005, f._imu_pack)
+    assert status == imu_step.FALLBACK and nis_g > f._gate_nis[3]
+    assert all(np.array_equal(a, b) for a, b in zip(arrays, before))

@@ -117,9 +117,11 @@ def test_kernel_is_compiled_when_a_filter_is_built():
     compiled = {f.__name__: len(f.signatures) for f in (kernel.predict_covariance, kernel.innovation,
                                                         kernel.joseph_update, kernel.stacked_update,
                                                         kernel.projected_variance, kernel.all_finite,
-                                                        imu_step.imu_step, imu_step.scalar_step)}
+                                                        imu_step.imu_step, imu_step.imu_step_into,
+                                                        imu_step.estimate_values, imu_step.scalar_step)}
     assert all(compiled.values()), compiled
-    kernels = (kernel.innovation, kernel.joseph_update, imu_step.imu_step, imu_step.scalar_step,
+    kernels = (kernel.innovation, kernel.joseph_update, imu_step.imu_step, imu_step.imu_step_into,
+               imu_step.estimate_values, imu_step.scalar_step,
                imu_step.transition, imu_step.process_noise, imu_step.accel_model, imu_step.scalar_model)
     before = {f.__name__: len(f.signatures) for f in kernels}
     f = RollFilter()

@@ -359,6 +359,8 @@ class RollFilter:
         self._accel_consts = (f(cfg.accel_adaptive_tau_s), f(cfg.accel_adaptive_clip))
         self._can_consts = (f(cfg.gravity), bool(cfg.model_centripetal), bool(cfg.can_slope_compensated),
                             f(cfg.can_slope_lag_s), f(cfg.wheel_slip_turn_gain), f(cfg.wheel_slip_slope_gain))
+        self._imu_pack = imu_step.pack_imu_consts(*self._predict_consts[:4], self._step_psd, _VAR_CAP,
+                                                  *self._imu_consts, *self._accel_consts, float(self._gate_nis[3]))
         imu_step.warm_up()                 # load or compile the kernels now, not on the first sample
         self._ekf = _RollEKF()
         self._last_speed: Optional[tuple[int, float, float]] = None
@@ -391,22 +393,10 @@ class RollFilter:
                 lateral_accel=nan, lateral_specific_force=self._last_fy,
                 gyro_bias=np.full(3, nan), roll_std=nan, roll_rate_std=nan, pitch_std=nan,
                 speed_std=nan)
-        x = self._ekf.x[:, 0].tolist()     # plain floats: no numpy scalar per field
-        d = self._ekf.P.diagonal().tolist()
-        roll, pitch = x[I_ROLL], x[I_PITCH]
-        cp = math.cos(pitch)
-        cp = math.copysign(max(abs(cp), _MIN_COS_PITCH), cp)
-        roll_dot = float(x[I_P] + (math.sin(pitch) / cp)
-                         * (x[I_Q] * math.sin(roll) + x[I_R] * math.cos(roll)))
-        return Estimate(
-            stamp_ns=self._stamp, initialised=True, roll=roll, pitch=pitch,
-            roll_rate=x[I_P], pitch_rate=x[I_Q], yaw_rate=x[I_R],
-            roll_angle_rate=roll_dot, speed=x[I_V], long_accel=x[I_A],
-            lateral_accel=x[I_V] * x[I_R], lateral_specific_force=self._last_fy,
-            gyro_bias=np.array(x[I_BX:I_BZ + 1]),
-            roll_std=math.sqrt(max(d[I_ROLL], 0.0)), roll_rate_std=math.sqrt(max(d[I_P], 0.0)),
-            pitch_std=math.sqrt(max(d[I_PITCH], 0.0)), speed_std=math.sqrt(max(d[I_V], 0.0)),
-            wheel_slip=float(x[I_S]))
+        (roll, pitch, p, q, r, roll_dot, v, a, lat, roll_std, rate_std, pitch_std, speed_std,
+         slip) = imu_step.estimate_values(self._ekf.x, self._ekf.P, _MIN_COS_PITCH)
+        return Estimate(self._stamp, True, roll, pitch, p, q, r, roll_dot, v, a, lat, self._last_fy,
+                        self._ekf.x[I_BX:I_BZ + 1, 0].copy(), roll_std, rate_std, pitch_std, speed_std, slip)
 
     def nis_means(self) -> dict:
         """Time-averaged NIS of every gated input over the object's life (NaN before a sample).
@@ -551,17 +541,10 @@ class RollFilter:
         rm1, rm2 = adaptive['rate'] if rate_on else (self._no_stats, self._no_stats)
         am1, am2 = adaptive['accel'] if accel_on else (self._no_stats, self._no_stats)
         ekf = self._ekf
-        (status, nis_g, nis_a, x, P, extra, rm1, rm2, am1, am2) = imu_step.imu_step(
-            ekf.x, ekf.P, gyro, accel, r_gyro, r_accel, dt_ns * 1e-9, *self._predict_consts,
-            self._rate_psd_extra, _VAR_CAP, *self._imu_consts, rm1, rm2, *self._accel_consts, am1, am2,
-            float(self._gate_nis[3]))
+        status, nis_g, nis_a = imu_step.imu_step_into(ekf.x, ekf.P, self._rate_psd_extra, rm1, rm2, am1, am2, gyro,
+                                                      accel, r_gyro, r_accel, dt_ns * 1e-9, self._imu_pack)
         if status != imu_step.OK:
-            return None
-        ekf.x, ekf.P, self._rate_psd_extra = x, P, extra
-        if rate_on:
-            adaptive['rate'] = [rm1, rm2]
-        if accel_on:
-            adaptive['accel'] = [am1, am2]
+            return None                    # nothing written: the Python path takes the sample
         if dt_ns > 0:
             self._stamp = stamp
         self._last_imu = stamp

@@ -14,6 +14,10 @@ anything else (a gated input, a NIS that is not finite, a state that is not fini
 ``FALLBACK`` and changes nothing, and the filter takes its Python path, which counts, recovers,
 resets and explains. So the rare cases keep one implementation, and the common case is one call.
 
+``RollFilter`` calls the IMU step as ``imu_step_into``: the constants packed in one array and the
+state written in place, so the call costs a few arguments, not two dozen, and no new arrays are
+handed back. ``estimate_values`` gives the estimate's derived figures (``RollFilter.state``).
+
 A CAN value that passes its gate takes ``scalar_step`` the same way (predict to its stamp, its
 measurement model with the inclinometer's lag or the wheel's slip, gate, update).
 
@@ -205,6 +209,70 @@ def imu_step(x, P, gyro, accel, r_gyro, r_accel, dt_total, max_step, long_tau, s
     return OK, nis_g, nis_a, xn, Pn, new_extra, rm1, rm2, am1, am2
 
 
+# the packed constants of ``imu_step_into`` (``pack_imu_consts``): scalars, then psd, then var_cap
+_C_MAX_STEP, _C_LONG_TAU, _C_SLIP_TAU, _C_MIN_COS, _C_G, _C_CENTRIPETAL, _C_RATE_TAU, _C_RATE_CLIP, \
+    _C_ACCEL_TAU, _C_ACCEL_CLIP, _C_GATE = range(11)
+_C_PSD = 11
+_C_CAP = _C_PSD + 6
+N_IMU_CONSTS = _C_CAP + _N
+
+
+def pack_imu_consts(max_step, long_tau, slip_tau, min_cos, psd, var_cap, g, centripetal, rate_tau, rate_clip,
+                    accel_tau, accel_clip, gate_nis) -> np.ndarray:
+    """``imu_step``'s constants in one float array, for ``imu_step_into`` (a call with a dozen
+    arguments instead of two dozen: the call itself costs less than the arithmetic again)."""
+    c = np.empty(N_IMU_CONSTS)
+    c[:_C_PSD] = (max_step, long_tau, slip_tau, min_cos, g, 1.0 if centripetal else 0.0, rate_tau, rate_clip,
+                  accel_tau, accel_clip, gate_nis)
+    c[_C_PSD:_C_CAP] = psd
+    c[_C_CAP:] = var_cap
+    c.flags.writeable = False
+    return c
+
+
+@njit(cache=True)
+def imu_step_into(x, P, extra, rate_m1, rate_m2, accel_m1, accel_m2, gyro, accel, r_gyro, r_accel, dt_total,
+                  consts):
+    """``imu_step`` with its constants packed (``pack_imu_consts``) and its state updated in
+    place: on ``OK`` the new x, P, motion PSD and noise statistics are written into the given
+    arrays; on ``FALLBACK`` nothing is written. Returns ``(status, nis_gyro, nis_accel)``. The
+    same arithmetic as ``imu_step`` (it calls it): only the call is cheaper."""
+    c = consts
+    status, nis_g, nis_a, xn, Pn, en, rm1, rm2, am1, am2 = imu_step(
+        x, P, gyro, accel, r_gyro, r_accel, dt_total, c[_C_MAX_STEP], c[_C_LONG_TAU], c[_C_SLIP_TAU],
+        c[_C_MIN_COS], c[_C_PSD:_C_CAP], extra, c[_C_CAP:], c[_C_G], c[_C_CENTRIPETAL] != 0.0, c[_C_RATE_TAU],
+        c[_C_RATE_CLIP], rate_m1, rate_m2, c[_C_ACCEL_TAU], c[_C_ACCEL_CLIP], accel_m1, accel_m2, c[_C_GATE])
+    if status != OK:
+        return status, nis_g, nis_a
+    x[:, :] = xn
+    P[:, :] = Pn
+    extra[:] = en
+    # the statistics imu_step updated (where it did not, the given arrays may be one shared
+    # array of zeros that must stay as it is)
+    if c[_C_RATE_TAU] > 0.0 and dt_total > 0.0:
+        rate_m1[:] = rm1
+        rate_m2[:] = rm2
+    if c[_C_ACCEL_TAU] > 0.0:
+        accel_m1[:] = am1
+        accel_m2[:] = am2
+    return status, nis_g, nis_a
+
+
+@njit(cache=True)
+def estimate_values(x, P, min_cos):
+    """The estimate's derived figures in one call, as ``RollFilter.state`` reports them: (roll,
+    pitch, p, q, r, Euler roll rate, v, a, v r, roll std, roll-rate std, pitch std, speed std,
+    slip)."""
+    roll, pitch = x[_ROLL, 0], x[_PITCH, 0]
+    p, q, r, v = x[_P, 0], x[_Q, 0], x[_R, 0], x[_V, 0]
+    cp = math.cos(pitch)
+    cp = math.copysign(max(abs(cp), min_cos), cp)
+    roll_dot = p + (math.sin(pitch) / cp) * (q * math.sin(roll) + r * math.cos(roll))
+    return (roll, pitch, p, q, r, roll_dot, v, x[_A, 0], v * r, math.sqrt(max(P[_ROLL, _ROLL], 0.0)),
+            math.sqrt(max(P[_P, _P], 0.0)), math.sqrt(max(P[_PITCH, _PITCH], 0.0)),
+            math.sqrt(max(P[_V, _V], 0.0)), x[_S, 0])
+
+
 # what a CAN value measures (RollFilter._scalar_model)
 ROLL, PITCH, SPEED, WHEEL_SPEED = 0, 1, 2, 3
 
@@ -302,6 +370,11 @@ def warm_up() -> None:
     imu_step(np.zeros((_N, 1)), np.eye(_N), z3, np.array([0.0, 0.0, 9.8]), e3, e3, 0.005, 0.01, 1.0, 1.0,
              1e-3, np.full(6, 0.01), z3.copy(), np.full(_N, 1e6), 9.80665, True, 0.2, 1.0, z3.copy(),
              np.ones(3), 0.2, 1.0, z3.copy(), np.ones(3), 7.8)
+    consts = pack_imu_consts(0.01, 1.0, 1.0, 1e-3, np.full(6, 0.01), np.full(_N, 1e6), 9.80665, True, 0.2, 1.0,
+                             0.2, 1.0, 7.8)
+    imu_step_into(np.zeros((_N, 1)), np.eye(_N), z3.copy(), z3.copy(), np.ones(3), z3.copy(), np.ones(3), z3,
+                  np.array([0.0, 0.0, 9.8]), e3, e3, 0.005, consts)
+    estimate_values(np.zeros((_N, 1)), np.eye(_N), 1e-3)
     x = np.zeros((_N, 1))               # the model's parts, as RollFilter calls them from Python
     transition(x, 0.005, 1.0, 1.0, 1e-3)
     process_noise(0.005, np.full(6, 0.01), z3.copy())
