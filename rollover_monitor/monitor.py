@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 from rollover_monitor.estimation.filter import Estimate, RollFilter
 from rollover_monitor.estimation.samples import ImuSample, ScalarMeasurement
@@ -63,17 +64,18 @@ class Diagnostic:
     values: dict = field(default_factory=dict)
 
 
-@dataclass
-class MonitorOutput:
+class MonitorOutput(NamedTuple):
+    """One monitor step's result (immutable; a named tuple: built at every step, so built cheaply)."""
+
     stamp_ns: int               # header stamp of the input (tick: the clock)
     level: Level
     risk: RiskFigures
     estimate: Estimate
     source: str                 # 'imu', 'speed', 'slope' or 'tick'
-    accepted: bool = True
-    reason: str = 'ok'
-    events: list = field(default_factory=list)
-    clock_ns: int = 0           # the monitor clock (arrival time) of this step
+    accepted: bool
+    reason: str
+    events: list
+    clock_ns: int               # the monitor clock (arrival time) of this step
 
 
 @dataclass

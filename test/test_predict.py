@@ -188,3 +188,30 @@ def test_compiled_scan_equals_its_python_source():
         found += math.isfinite(want[0])
         assert got[0] == pytest.approx(want[0], abs=1e-9) and got[1] == pytest.approx(want[1], abs=1e-9)
     assert 20 < found < 380
+
+
+def test_compiled_look_ahead_equals_its_python_source():
+    """The predictor's whole look-ahead (trends, scan, safe-speed bisection) and its trend-only
+    step run compiled; as plain Python the same functions give the same predictions and trends,
+    bit for bit, over a drive with repeated stamps and gaps, PNR found or not."""
+    import numpy as np
+    from rollover_monitor.risk import predict_scan as ps
+    rng = np.random.default_rng(11)
+    consts = np.array([0.75, 0.85, 1400.0, 1478.0, 0.9, 2.45, 0.5, 1.5, 0.45, 0.15, 3.0, 1.5, 0.0, 1.0, 0.5])
+    fast, slow = np.zeros(ps.TREND_SIZE), np.zeros(ps.TREND_SIZE)
+    t, roll, rate, v, r, pitch = 10**12, 0.3, 0.0, 2.0, 0.0, 0.05
+    found = 0
+    for k in range(3000):
+        t += int(rng.choice([5_000_000, 5_000_000, 0, 1_500_000_000]))
+        rate = 0.98 * rate + rng.normal(0, 0.03)
+        roll = float(np.clip(roll + 0.005 * rate + rng.normal(0, 0.003), -0.9, 0.9))
+        v, r, pitch = abs(v + rng.normal(0, 0.05)), 0.99 * r + rng.normal(0, 0.02), 0.99 * pitch + rng.normal(0, 0.002)
+        args = (t, roll, float(rate), float(v), float(r), float(pitch), consts)
+        if k % 4:
+            assert ps.track_trends(fast, *args) == ps.track_trends.py_func(slow, *args)
+        else:
+            got, want = ps.predict_pnr(fast, *args), ps.predict_pnr.py_func(slow, *args)
+            assert got == want
+            found += math.isfinite(want[0])
+        assert np.array_equal(fast, slow)
+    assert 20 < found < 730

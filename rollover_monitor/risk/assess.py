@@ -3,7 +3,8 @@ and the speed advice for autonomous machines. Pure: plain floats in, a dataclass
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import NamedTuple
 
 from rollover_monitor.physics.model import RolloverModel
 from rollover_monitor.risk import figures, heading_tilt
@@ -28,8 +29,9 @@ class SpeedAdvice:
     stop_on_fault: bool = True          # a machine that cannot see its tilt stops
 
 
-@dataclass
-class RiskFigures:
+class RiskFigures(NamedTuple):
+    """The risk figures of one step (immutable; a named tuple: built at every step, so built cheaply)."""
+
     stamp_ns: int
     side: str                    # 'right' or 'left': the side the tractor leans to
     tilt_deg: float              # effective tilt towards that side (gravity + turn)
@@ -42,7 +44,7 @@ class RiskFigures:
     level: Level
     recommended_max_speed: float
     stop_request: bool
-    reasons: list = field(default_factory=list)
+    reasons: list
     tilt_rate_deg_s: float = math.nan    # heading- and turn-driven rate of the effective tilt, towards `side`
     time_to_pnr_s: float = math.inf     # predicted time to the point of no return, confirmed (risk/confirm.py)
     safe_speed_factor: float = 1.0      # share of the present speed that avoids it

@@ -33,8 +33,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from rollover_monitor.risk.heading_tilt import tilt_rate
-from rollover_monitor.risk.predict_scan import scan_horizon, warm_up
+import numpy as np
+
+from rollover_monitor.risk import predict_scan
 
 G = 9.80665
 
@@ -90,85 +91,41 @@ class Prediction:
 
 
 _NO_PREDICTION = Prediction(math.inf, 1.0, math.inf, 0.0, 0.0)
-_SPEED_BISECTIONS = 4
 
 
 class Predictor:
-    """Keeps the slow trends (slope, yaw rate, speed) and predicts the PNR at every update."""
+    """Keeps the slow trends (slope, yaw rate, speed) and predicts the PNR at every update.
+
+    The trends live in one small array and both ``track`` and ``update`` are one compiled call
+    each (``predict_scan.track_trends``, ``predict_scan.predict_pnr``)."""
 
     def __init__(self, axis: TipAxis, settings: PredictionSettings | None = None):
         self.axis = axis
         self.s = settings or PredictionSettings()
         s, ax = self.s, axis
-        self._constants = tuple(float(c) for c in (
+        self._constants = np.array([float(c) for c in (
             self._limit(), ax.tip_angle, ax.inertia, ax.mass, ax.arm, s.brake_decel, s.straighten_s,
-            s.max_slope_change_deg_m, s.max_curvature, s.step_s, s.horizon_s, s.trend_hold_s, s.roll_hold_s))
-        warm_up()
+            s.max_slope_change_deg_m, s.max_curvature, s.step_s, s.horizon_s, s.trend_hold_s, s.roll_hold_s,
+            s.slope_tau_s, s.trend_tau_s)])
+        assert self._constants.size == predict_scan.N_PREDICT_CONSTS
+        predict_scan.warm_up()
+        self._trend = np.zeros(predict_scan.TREND_SIZE)
         self.reset()
 
     def reset(self) -> None:
-        self._t = None
-        self._slope = self._slope_rate = 0.0
-        self._r = self._r_dot = 0.0
-        self._v = self._v_dot = 0.0
+        self._trend[:] = 0.0              # not started: the next step starts the trends afresh
 
-    # ---------------------------------------------------------------- trends
-    def _track(self, stamp_ns: int, roll: float, yaw_rate: float, speed: float, ground_rate: float) -> None:
-        t = stamp_ns * 1e-9
-        if self._t is not None and t == self._t:
-            return              # the same stamp again (a tick, a CAN value): nothing new to trend
-        if self._t is None or not 0.0 < t - self._t < 1.0:
-            self._t, self._slope, self._slope_rate = t, roll, 0.0
-            self._r, self._r_dot, self._v, self._v_dot = yaw_rate, 0.0, speed, 0.0
-            return
-        dt = t - self._t
-        self._t = t
-        a = dt / (self.s.slope_tau_s + dt)
-        self._slope += a * (roll - self._slope)
-        # the ground's change under the path: the roll rate the heading does not explain
-        self._slope_rate += a * (ground_rate - self._slope_rate)
-        b = dt / (self.s.trend_tau_s + dt)
-        r = self._r + b * (yaw_rate - self._r)
-        self._r_dot += b * ((r - self._r) / dt - self._r_dot)
-        self._r = r
-        v = self._v + b * (speed - self._v)
-        self._v_dot += b * ((v - self._v) / dt - self._v_dot)
-        self._v = v
-
-    # ---------------------------------------------------------------- model
     def _limit(self) -> float:
         return self.axis.tip_angle - math.radians(self.s.axis_margin_deg)
-
-    def _scan(self, roll, roll_rate, speed, yaw_rate, factor=1.0, pitch=0.0, heading_rate=0.0):
-        """(time to PNR, peak LTR) along the horizon with the speed scaled by ``factor``."""
-        f = float
-        return scan_horizon(f(roll), f(roll_rate), f(speed), f(yaw_rate), f(factor), f(pitch), f(heading_rate),
-                            f(self._v), f(self._v_dot), f(self._r_dot), f(self._slope), f(self._slope_rate),
-                            *self._constants)
 
     def update(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
                pitch: float = 0.0) -> Prediction:
         """One fused state: roll, its Euler rate, speed, yaw rate and pitch (rad, rad/s, m/s) at a stamp."""
         if not self.s.enabled:
             return _NO_PREDICTION
-        heading_rate = tilt_rate(roll, pitch, 0.0, yaw_rate)
-        self._track(stamp_ns, roll, yaw_rate, speed, roll_rate - heading_rate)
-        ttp, peak = self._scan(roll, roll_rate, speed, yaw_rate, 1.0, pitch, heading_rate)
-        ltr = abs(G * math.sin(roll) + speed * yaw_rate) / (G * math.cos(roll) * math.tan(self.axis.tip_angle))
-        factor = 1.0
-        if math.isfinite(ttp):
-            lo, hi = 0.0, 1.0
-            for _ in range(_SPEED_BISECTIONS):
-                mid = 0.5 * (lo + hi)
-                if math.isinf(self._scan(roll, roll_rate, speed, yaw_rate, mid, pitch, heading_rate)[0]):
-                    lo = mid
-                else:
-                    hi = mid
-            factor = lo
-        lim = self._limit()
-        room = G * math.cos(roll) * math.tan(lim) - abs(G * math.sin(roll))
-        max_r = max(room, 0.0) / speed if speed > 0.3 else math.inf
-        return Prediction(ttp, factor, max_r, ltr, peak)
+        f = float
+        return Prediction(*predict_scan.predict_pnr(self._trend, int(stamp_ns), f(roll), f(roll_rate), f(speed),
+                                                    f(yaw_rate), f(pitch), self._constants))
 
     def track(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
               pitch: float = 0.0) -> None:
@@ -176,4 +133,6 @@ class Predictor:
         its look-ahead): a caller that looks ahead less often than every step still feeds every
         step here, so the trends do not depend on how often ``update`` runs."""
         if self.s.enabled:
-            self._track(stamp_ns, roll, yaw_rate, speed, roll_rate - tilt_rate(roll, pitch, 0.0, yaw_rate))
+            f = float
+            predict_scan.track_trends(self._trend, int(stamp_ns), f(roll), f(roll_rate), f(speed), f(yaw_rate),
+                                      f(pitch), self._constants)

@@ -1,6 +1,9 @@
 """The predictor's look-ahead, compiled (numba): the scan along the horizon and the braking test
 at each of its steps (the model is described in ``predict.py``).
 
+``predict_pnr`` is the predictor's whole look-ahead in one call (the trends followed, the scan, the
+safe-speed bisection) and ``track_trends`` the trends alone, on the predictor's trend array.
+
 Scalars in, scalars out, so the same function runs compiled (the monitor, replay, evaluate) and
 as plain Python (``scan_horizon.py_func``, the reference of ``test/test_predict.py``). It is the
 part of a risk step that costs most: 21 horizon steps times 3 braking points, and five scans
@@ -11,7 +14,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
+
+from rollover_monitor.risk import figures
 
 G = 9.80665
 _BRAKE_SAMPLES = (0.0, 0.5, 1.0)      # points along a braking at which the tilt is checked
@@ -108,7 +114,80 @@ def scan_horizon(roll, roll_rate, speed, yaw_rate, factor, pitch, heading_rate,
     return math.inf, peak
 
 
+# the trends' state (``Predictor``): started flag, t (s), slope, its rate, yaw rate, its trend,
+# speed, its trend
+TREND_SIZE = 8
+# the packed constants of ``predict_pnr`` / ``track_trends`` (``Predictor``): scan_horizon's last 13
+# arguments, then the slope and trend time constants
+N_PREDICT_CONSTS = 15
+_SPEED_BISECTIONS = 4
+
+
+@njit(cache=True)
+def track_trends(trend, stamp_ns, roll, roll_rate, speed, yaw_rate, pitch, consts):
+    """Follow the slow trends of one step (``Predictor.track``): the slope (roll low-passed over
+    ``slope_tau_s``), the ground's change under the path (the roll rate the heading does not
+    explain), the yaw-rate and speed trends. Returns the heading-driven roll rate."""
+    heading_rate = figures.heading_tilt_rate(roll, pitch, 0.0, yaw_rate, 0.0)
+    ground_rate = roll_rate - heading_rate
+    t = stamp_ns * 1e-9
+    if trend[0] != 0.0 and t == trend[1]:
+        return heading_rate           # the same stamp again (a tick, a CAN value): nothing new to trend
+    if trend[0] == 0.0 or not 0.0 < t - trend[1] < 1.0:
+        trend[0], trend[1], trend[2], trend[3] = 1.0, t, roll, 0.0
+        trend[4], trend[5], trend[6], trend[7] = yaw_rate, 0.0, speed, 0.0
+        return heading_rate
+    dt = t - trend[1]
+    trend[1] = t
+    a = dt / (consts[13] + dt)
+    trend[2] += a * (roll - trend[2])
+    trend[3] += a * (ground_rate - trend[3])
+    b = dt / (consts[14] + dt)
+    r = trend[4] + b * (yaw_rate - trend[4])
+    trend[5] += b * ((r - trend[4]) / dt - trend[5])
+    trend[4] = r
+    v = trend[6] + b * (speed - trend[6])
+    trend[7] += b * ((v - trend[6]) / dt - trend[7])
+    trend[6] = v
+    return heading_rate
+
+
+@njit(cache=True)
+def _scan(trend, roll, roll_rate, speed, yaw_rate, factor, pitch, heading_rate, c):
+    return scan_horizon(roll, roll_rate, speed, yaw_rate, factor, pitch, heading_rate,
+                        trend[6], trend[7], trend[5], trend[2], trend[3],
+                        c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10], c[11], c[12])
+
+
+@njit(cache=True)
+def predict_pnr(trend, stamp_ns, roll, roll_rate, speed, yaw_rate, pitch, consts):
+    """One look-ahead (``Predictor.update``): the trends followed, the horizon scanned, the safe
+    speed bisected when a PNR is found. Returns (time to PNR, safe speed factor, max yaw rate,
+    LTR now, peak LTR)."""
+    c = consts
+    heading_rate = track_trends(trend, stamp_ns, roll, roll_rate, speed, yaw_rate, pitch, c)
+    ttp, peak = _scan(trend, roll, roll_rate, speed, yaw_rate, 1.0, pitch, heading_rate, c)
+    ltr = abs(G * math.sin(roll) + speed * yaw_rate) / (G * math.cos(roll) * math.tan(c[1]))
+    factor = 1.0
+    if math.isfinite(ttp):
+        lo, hi = 0.0, 1.0
+        for _ in range(_SPEED_BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            if math.isinf(_scan(trend, roll, roll_rate, speed, yaw_rate, mid, pitch, heading_rate, c)[0]):
+                lo = mid
+            else:
+                hi = mid
+        factor = lo
+    lim = c[0]
+    room = G * math.cos(roll) * math.tan(lim) - abs(G * math.sin(roll))
+    max_r = max(room, 0.0) / speed if speed > 0.3 else math.inf
+    return ttp, factor, max_r, ltr, peak
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) before the first sample."""
     scan_horizon(0.1, 0.0, 1.0, 0.1, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.1, 0.0,
                  0.7, 0.8, 1000.0, 1000.0, 1.0, 2.45, 0.5, 1.5, 0.45, 0.15, 3.0, 1.5, 0.0)
+    trend, consts = np.zeros(TREND_SIZE), np.full(N_PREDICT_CONSTS, 0.5)
+    track_trends(trend, 0, 0.1, 0.0, 1.0, 0.1, 0.0, consts)
+    predict_pnr(trend, 5_000_000, 0.1, 0.0, 1.0, 0.1, 0.0, consts)
