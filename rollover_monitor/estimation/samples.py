@@ -12,8 +12,7 @@ from __future__ import annotations
 
 import array
 import math
-from dataclasses import dataclass
-from typing import Any, Optional, Sequence
+from typing import Any, NamedTuple, Optional, Sequence
 
 import numpy as np
 
@@ -25,14 +24,14 @@ QUANTITIES = {
 }
 
 
-@dataclass(frozen=True)
-class ImuSample:
+class ImuSample(NamedTuple):
     """One IMU reading, in the IMU's own frame (the filter applies the mount rotation).
 
     ``gyro``: angular velocity (3,) in rad/s.  ``accel``: specific force (3,) in m/s^2
     (REP-145: +g on the up axis at rest; gravity is *not* removed).  ``gyro_cov`` /
     ``accel_cov``: 3x3 covariances in the IMU frame, or ``None`` for "not provided"
-    (then the configured default noise is used).  ``stamp_ns``: the sensor stamp.
+    (then the configured default noise is used).  ``stamp_ns``: the sensor stamp.  Immutable (a
+    named tuple: one is built per sample, so built cheaply).
     """
 
     stamp_ns: int
@@ -42,9 +41,8 @@ class ImuSample:
     accel_cov: Optional[Any] = None
 
 
-@dataclass(frozen=True)
-class ScalarMeasurement:
-    """One decoded CAN value: ``quantity`` is a key of ``QUANTITIES``.
+class ScalarMeasurement(NamedTuple):
+    """One decoded CAN value: ``quantity`` is a key of ``QUANTITIES`` (immutable, a named tuple).
 
     ``variance`` in the quantity's unit squared, or ``None`` for the configured default.
     """
