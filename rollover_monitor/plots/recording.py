@@ -195,46 +195,80 @@ def _finish(fig, axes, d, path, title):
     plt.close(fig)
 
 
-def plot_report(series, report_dir, thresholds, rops_rating, t0_ns=None, title='', can=None, accel=None) -> list:
-    """Write the report PNGs into `report_dir`; returns their paths (overview first)."""
-    report_dir = Path(report_dir)
-    report_dir.mkdir(parents=True, exist_ok=True)
-    d = _Data(series, t0_ns, can, accel)
-    th = thresholds
-    paths = []
-
+def _fig_overview(d, th, rating):
     fig, axes = plt.subplots(5, 1, figsize=(12, 12), sharex=True, height_ratios=(1.3, 1, 1, 0.8, 0.8))
     _panel_roll(d, axes[0])
     _panel_margin(d, axes[1], th)
     _panel_ttr(d, axes[2], th)
-    _panel_rops(d, axes[3], rops_rating)
+    _panel_rops(d, axes[3], rating)
     _panel_levels(d, axes[4])
-    _finish(fig, axes, d, report_dir / 'overview.png', f'{title} - overview')
-    paths.append(report_dir / 'overview.png')
+    return fig, axes, 'overview'
 
+
+def _fig_roll_slope(d, th, rating):
     fig, ax = plt.subplots(1, 1, figsize=(11, 4.5))
     _panel_roll(d, ax)
-    _finish(fig, [ax], d, report_dir / 'roll_slope.png', f'{title} - roll and slope')
-    paths.append(report_dir / 'roll_slope.png')
+    return fig, [ax], 'roll and slope'
 
+
+def _fig_margins(d, th, rating):
     fig, axes = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True)
     _panel_margin(d, axes[0], th)
     _panel_energy(d, axes[1])
-    _finish(fig, axes, d, report_dir / 'margins.png', f'{title} - margins')
-    paths.append(report_dir / 'margins.png')
+    return fig, axes, 'margins'
 
+
+def _fig_time_to_rollover(d, th, rating):
     fig, ax = plt.subplots(1, 1, figsize=(11, 4))
     _panel_ttr(d, ax, th)
-    _finish(fig, [ax], d, report_dir / 'time_to_rollover.png', f'{title} - time to rollover')
-    paths.append(report_dir / 'time_to_rollover.png')
+    return fig, [ax], 'time to rollover'
 
+
+def _fig_rops_energy(d, th, rating):
     fig, ax = plt.subplots(1, 1, figsize=(11, 4))
-    _panel_rops(d, ax, rops_rating)
-    _finish(fig, [ax], d, report_dir / 'rops_energy.png', f'{title} - expected ROPS energy')
-    paths.append(report_dir / 'rops_energy.png')
+    _panel_rops(d, ax, rating)
+    return fig, [ax], 'expected ROPS energy'
 
+
+def _fig_levels(d, th, rating):
     fig, ax = plt.subplots(1, 1, figsize=(11, 3.5))
     _panel_levels(d, ax)
-    _finish(fig, [ax], d, report_dir / 'levels.png', f'{title} - warning levels')
-    paths.append(report_dir / 'levels.png')
+    return fig, [ax], 'warning levels'
+
+
+#: the report's figures in report order: file name -> drawing function
+FIGURES = {
+    'overview.png': _fig_overview,
+    'roll_slope.png': _fig_roll_slope,
+    'margins.png': _fig_margins,
+    'time_to_rollover.png': _fig_time_to_rollover,
+    'rops_energy.png': _fig_rops_energy,
+    'levels.png': _fig_levels,
+}
+
+
+def report_paths(report_dir, names=None) -> list:
+    """The paths :func:`plot_report` writes for `names` (default: every figure), in report order."""
+    return [Path(report_dir) / n for n in FIGURES if names is None or n in names]
+
+
+def plot_report(series, report_dir, thresholds, rops_rating, t0_ns=None, title='', can=None, accel=None,
+                names=None) -> list:
+    """Write the report PNGs into `report_dir`; returns their paths (overview first).
+
+    `names`: draw only these figures (file names of :data:`FIGURES`; default all). Each figure
+    depends only on the arguments, so the figures can be drawn by separate calls (or processes)
+    and give the same files as one call.
+    """
+    report_dir = Path(report_dir)
+    if names is not None:
+        unknown = sorted(set(names) - set(FIGURES))
+        if unknown:
+            raise ValueError(f'unknown report figures {unknown}; known: {list(FIGURES)}')
+    report_dir.mkdir(parents=True, exist_ok=True)
+    d = _Data(series, t0_ns, can, accel)
+    paths = report_paths(report_dir, names)
+    for path in paths:
+        fig, axes, what = FIGURES[path.name](d, thresholds, rops_rating)
+        _finish(fig, axes, d, path, f'{title} - {what}')
     return paths

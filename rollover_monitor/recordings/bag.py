@@ -331,6 +331,22 @@ def remove_bag(path: Path) -> None:
     shutil.rmtree(path)
 
 
+#: the bag times each storage can hold: mcap's are uint64, sqlite3's a signed 64-bit INTEGER
+TIME_LIMIT_NS = {'mcap': 1 << 64, 'sqlite3': 1 << 63}
+
+
+def bag_time(path, storage: str, topic: str, stamp_ns) -> int:
+    """`stamp_ns` as the int a bag of `storage` stores; BagWriteError for a time it cannot hold
+    (checked before anything is written, so a refused message leaves no trace in the bag)."""
+    stamp_ns = int(stamp_ns)
+    if stamp_ns < 0:
+        raise BagWriteError(f'{path}: {topic}: a bag time cannot be negative ({stamp_ns} ns)', path=path, topic=topic)
+    if stamp_ns >= TIME_LIMIT_NS[storage]:
+        raise BagWriteError(f'{path}: {topic}: a bag time of {stamp_ns} ns does not fit a {storage} bag', path=path,
+                            topic=topic)
+    return stamp_ns
+
+
 class BagWriter:
     """A rosbag2 bag being written through rosbags' public ``Writer``; connections are made on
     first use of a (topic, type).
@@ -399,15 +415,19 @@ class BagWriter:
         except Exception:  # noqa: BLE001 - a definition rosbags cannot parse: keep the data, no hash
             return 'RIHS01_' + '0' * 64
 
-    def write(self, topic: str, msgtype: str, stamp_ns: int, raw, info: TopicInfo | None = None) -> None:
+    def connect(self, topic: str, msgtype: str, info: TopicInfo | None = None):
+        """The connection of (topic, msgtype), made on first use (from `info`'s definition for a type
+        the typestore does not know)."""
         conn = self._conns.get((topic, msgtype))
         if conn is None:
             conn = self._connection(topic, msgtype, *((info.msgdef, info.msgdef_format, info.digest) if info else ()))
-        stamp_ns = int(stamp_ns)
-        if stamp_ns < 0:
-            raise BagWriteError(f'{self.path}: {topic}: a bag time cannot be negative ({stamp_ns} ns)',
-                                path=self.path, topic=topic)
-        self._writer.write(conn, stamp_ns, raw)
+        return conn
+
+    def write(self, topic: str, msgtype: str, stamp_ns: int, raw, info: TopicInfo | None = None) -> None:
+        conn = self._conns.get((topic, msgtype))
+        if conn is None:
+            conn = self.connect(topic, msgtype, info)
+        self._writer.write(conn, bag_time(self.path, self.storage, topic, stamp_ns), raw)
         self.counts[topic] += 1
 
     def close(self) -> None:

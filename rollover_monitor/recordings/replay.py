@@ -43,6 +43,7 @@ from rollover_monitor.recordings import bagmsg
 from rollover_monitor.recordings.bag import BagReader, BagWriter, remove_bag
 from rollover_monitor.recordings.blackbox import BlackBox
 from rollover_monitor.recordings.errors import DamagedRecordingError, MissingTopicError, RecordingError, TopicTypeError
+from rollover_monitor.recordings.output_process import OutputProcess, OutputProcessError
 from rollover_monitor.recordings.schedule import tick_period_s
 from rollover_monitor.recordings.summary import build_summary, write_summary
 from rollover_monitor.settings import build_settings, defaults
@@ -56,6 +57,12 @@ MAX_EXAMPLES = 5
 INPUT_KINDS = conversions.TOPIC_KINDS       # the node's: imu, slope, wheel_speed, ground_speed
 RECORDED_PREFIX = '/recorded'
 _PROGRESS_EVERY = 500
+#: from this many messages in the bag (its index), the output side runs in a helper process
+#: (``writer_process=None``); below it, starting a process costs more than it saves
+WRITER_PROCESS_MIN_MESSAGES = 20_000
+#: the report figures the helper process draws (the heaviest, ~45 % of the drawing); the rest
+#: are drawn here at the same time
+HELPER_FIGURES = ('overview.png', 'time_to_rollover.png')
 
 
 @dataclass
@@ -129,6 +136,11 @@ class ReplayResult:
     wall_s: float
     messages: int
     error: RecordingError | None = None
+    #: the helper process' figures when it wrote the output bag (``OutputProcess.finish``: records,
+    #: ``cpu_s``, ``write_s``, ``close_s``, ``report_s``, ``wait_s`` = how long this process waited
+    #: for it at the end, ``start_method``); None when the bag was written here. Wall-clock values:
+    #: for benchmarks, never written to an output file.
+    helper: dict | None = None
 
     @property
     def complete(self) -> bool:
@@ -139,7 +151,7 @@ class Replayer:
     """One replay run; use :func:`replay`."""
 
     def __init__(self, tractor, values=None, remap=None, storage='mcap', blackbox=False, dbc_path=None,
-                 progress=False, names=None):
+                 progress=False, names=None, writer_process: bool | None = None):
         self.tractor = tractor
         self.values = dict(defaults() if values is None else values)
         self.settings = build_settings(self.values)
@@ -150,6 +162,7 @@ class Replayer:
         self.dbc_path = dbc_path
         self.progress = progress
         self.names = dict(names or {})
+        self.writer_process = writer_process
 
     # ------------------------------------------------------------ setup
     def _check_inputs(self, reader: BagReader, can_log: bool):
@@ -265,7 +278,21 @@ class Replayer:
         self.clock = None
         self.next_tick = None
         self.messages = 0
-        self.writer = BagWriter(out_dir / 'output_bag', self.storage)
+        use_helper = self.writer_process
+        if use_helper is None:
+            n = reader.message_count
+            use_helper = n is not None and n >= WRITER_PROCESS_MIN_MESSAGES
+        # before any thread of this run (black box, progress bar) starts: see output_process.start_method
+        self.writer = (OutputProcess(out_dir / 'output_bag', self.storage) if use_helper
+                       else BagWriter(out_dir / 'output_bag', self.storage))
+        try:
+            return self._run(reader, bag_path, out_dir, can_log, can_frames, can_name, decoder, wall0)
+        finally:
+            if use_helper:
+                self.writer.shutdown()
+
+    def _run(self, reader, bag_path, out_dir, can_log, can_frames, can_name, decoder, wall0):
+        import time as _time
         self.blackbox = None
         if self.use_blackbox:
             self.blackbox = BlackBox(float(self.values.get('blackbox.pre_s', 10.0)),
@@ -313,6 +340,8 @@ class Replayer:
                     if pending >= _PROGRESS_EVERY:
                         bar.update(pending)
                         pending = 0
+        except OutputProcessError:
+            raise                    # the output cannot be written: not damage in the recording
         except DamagedRecordingError as exc:
             error = exc
         except Exception as exc:  # noqa: BLE001 - corrupt data inside an intact-looking chunk
@@ -333,20 +362,30 @@ class Replayer:
                                           f'({self.can_error}); the bag was replayed to its end', path=can_name,
                                           messages_read=self.messages)
         self._final_tick()
-        self.writer.close()
+        self.writer.close()          # with the helper: the rest is sent, the helper closes the bag meanwhile
         bb_paths = self.blackbox.flush() if self.blackbox else []
 
-        from rollover_monitor.plots.recording import plot_report
-        pngs = plot_report(self.series, out_dir / 'report', thresholds=self.settings.thresholds,
-                           rops_rating=self.monitor.risk.rating, t0_ns=self.first_key,
-                           title=f'{self.names.get("bag", Path(bag_path).name)}: {self.tractor.name}',
-                           can=(self.series.can_t_ns, self.series.can_roll_deg),
-                           accel=(self.series.acc_t_ns, self.series.acc_roll_deg))
+        from rollover_monitor.plots.recording import FIGURES, plot_report, report_paths
+        report = dict(series=self.series, report_dir=out_dir / 'report', thresholds=self.settings.thresholds,
+                      rops_rating=self.monitor.risk.rating, t0_ns=self.first_key,
+                      title=f'{self.names.get("bag", Path(bag_path).name)}: {self.tractor.name}',
+                      can=(self.series.can_t_ns, self.series.can_roll_deg),
+                      accel=(self.series.acc_t_ns, self.series.acc_roll_deg))
+        helper = None
+        if isinstance(self.writer, OutputProcess):
+            # The helper draws HELPER_FIGURES after closing the bag while this process draws the
+            # rest; then it is waited for (its failure raises OutputProcessError here).
+            self.writer.send_report(dict(report, names=HELPER_FIGURES))
+            plot_report(**report, names=[n for n in FIGURES if n not in HELPER_FIGURES])
+            helper = self.writer.finish()
+            pngs = report_paths(report['report_dir'])
+        else:
+            pngs = plot_report(**report)
         summary = build_summary(self, reader, bag_path, can_name, decoder, error, out_dir, bb_paths, pngs)
         text = write_summary(summary, out_dir)
         wall = _time.perf_counter() - wall0
         files = [out_dir / 'output_bag', *pngs, out_dir / 'summary.json', out_dir / 'summary.txt', *bb_paths]
-        result = ReplayResult(out_dir, summary, text, files, wall, self.messages, error)
+        result = ReplayResult(out_dir, summary, text, files, wall, self.messages, error, helper)
         if error is not None:
             error.result = result
         return result
@@ -496,14 +535,17 @@ class Replayer:
 
 
 def replay(bag_path, out_dir, *, tractor, values=None, remap=None, can_frames=None, can_name=None, storage='mcap',
-           blackbox=False, dbc_path=None, progress=False, names=None, raise_on_damage=True) -> ReplayResult:
+           blackbox=False, dbc_path=None, progress=False, names=None, raise_on_damage=True,
+           writer_process: bool | None = None) -> ReplayResult:
     """Replay `bag_path` (+ optional CAN frames ``(stamp_ns, id, data, is_extended)``) into `out_dir`.
 
     `values`: flat parameter values (``settings.load_params_file`` / ``defaults()``); `remap`:
     {recorded topic: monitor topic}; `names`: labels for the summary (``{'bag': ..., 'params': ...,
-    'tractor': ...}``), so that the summary does not depend on absolute paths.
+    'tractor': ...}``), so that the summary does not depend on absolute paths. `writer_process`:
+    write the output bag (and draw part of the report) in a helper process; None = from
+    ``WRITER_PROCESS_MIN_MESSAGES`` messages in the bag. The outputs are the same either way.
     """
-    r = Replayer(tractor, values, remap, storage, blackbox, dbc_path, progress, names)
+    r = Replayer(tractor, values, remap, storage, blackbox, dbc_path, progress, names, writer_process)
     result = r.run(bag_path, out_dir, can_frames, can_name)
     if result.error is not None and raise_on_damage:
         raise result.error

@@ -1,0 +1,274 @@
+"""The replay's output side in a helper process: the output bag and part of the report plots.
+
+:class:`OutputProcess` has :class:`~rollover_monitor.recordings.bag.BagWriter`'s ``write`` /
+``close``; the replay calls it exactly where it would call a ``BagWriter``. Each write becomes a
+record ``(topic, msgtype, bag time, CDR bytes)`` in a list; full lists (``CHUNK_RECORDS``)
+are pickled through a pipe to the helper, which owns the ``BagWriter`` and makes the same
+calls in the same order, so the bag is byte-identical to one written in the replay's process.
+The first record of each (topic, type) is a connection record ``(topic, msgtype, None,
+TopicInfo or None)``: the helper makes the connection there, as ``BagWriter.write`` does on first
+use (the TopicInfo travels once per topic, not with every message).
+
+What the ``BagWriter`` refuses because of the data (a bag time it cannot store) is checked here,
+in the replay's process, with the same function (``bag.bag_time``) before the record is queued: the
+replay stops at the same message, with the same error, as with an in-process writer. What is left
+for the helper to fail on is the output itself (the bag cannot be created or written: permission,
+a full disk, the directory removed) or the helper dying; that is reported as
+:class:`OutputProcessError` (a ``BagWriteError``) naming the cause, at the next chunk sent or at the
+end, and the helper is always joined or terminated.
+
+After the bag is closed, :meth:`OutputProcess.finish` hands the helper the report figures it is
+to draw (``plot_report(..., names=...)``) and waits for its result: the replay's process draws the
+other figures meanwhile.
+
+Start method (:func:`start_method`): ``fork`` (about 10 ms; the helper inherits the imported
+modules, matplotlib included) when the process runs no other Python thread and has not imported
+rclpy (whose DDS threads are native, invisible to ``threading``: a forked child of a process with
+running threads can inherit a lock held by one of them); otherwise ``forkserver`` (a clean
+process forked from a server without those threads; a slower first start).
+
+Main blocks on the helper only when the pipe is full (its buffer is raised to ``PIPE_BYTES``,
+about three chunks) and at the end.
+"""
+from __future__ import annotations
+
+import multiprocessing
+import pickle
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+from rollover_monitor.recordings.bag import BagWriter, bag_time
+from rollover_monitor.recordings.errors import BagWriteError
+
+CHUNK_RECORDS = 1024          # ~0.35 MB of IMU records: per-record pipe cost about 1 us
+PIPE_BYTES = 1 << 20          # Linux pipe buffer asked for (the unprivileged maximum by default)
+JOIN_TIMEOUT_S = 10.0
+_CLOSE = 'close'
+_FINISH = 'finish'
+
+
+class OutputProcessError(BagWriteError):
+    """The helper process that writes the output bag (and draws part of the report) failed; the
+    message names its cause."""
+
+
+def start_method() -> str:
+    """'fork' when no other thread runs here (no Python thread, rclpy not imported), else 'forkserver'."""
+    if threading.active_count() == 1 and 'rclpy' not in sys.modules:
+        return 'fork'
+    return 'forkserver'
+
+
+def _widen(conn) -> None:
+    try:
+        import fcntl
+        fcntl.fcntl(conn.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+    except (ImportError, AttributeError, OSError):      # not Linux, or over the user's pipe limit: 64 KiB
+        pass
+
+
+class OutputProcess:
+    """A ``BagWriter`` in a helper process (see the module docstring)."""
+
+    def __init__(self, path, storage: str = 'mcap', method: str | None = None):
+        self.path = Path(path)
+        self.storage = storage
+        self.method = method or start_method()
+        if self.method == 'fork':
+            # imported here so that the forked helper has matplotlib already (the replay's process
+            # imports it for its own figures anyway)
+            import rollover_monitor.plots.recording  # noqa: F401
+        ctx = multiprocessing.get_context(self.method)
+        data_r, data_w = ctx.Pipe(duplex=False)
+        result_r, result_w = ctx.Pipe(duplex=False)
+        _widen(data_w)
+        # A forked child inherits every descriptor: it closes this side's ends first, or it would
+        # never see the end of the data pipe if this process died.
+        ours = (data_w, result_r) if self.method == 'fork' else ()
+        self._proc = ctx.Process(target=_helper, args=(data_r, result_w, ours, str(self.path), storage),
+                                 name='replay-output', daemon=True)
+        self._buf: list = []
+        self._keys: set = set()
+        self._data = data_w
+        self._result = result_r
+        self.records = 0
+        self.stats: dict | None = None
+        self.closed = False
+        self._finish_sent = False
+        try:
+            self._proc.start()
+        except BaseException:
+            for c in (data_r, data_w, result_r, result_w):
+                c.close()
+            raise
+        data_r.close()
+        result_w.close()
+
+    # ------------------------------------------------------------ BagWriter's interface
+    def write(self, topic: str, msgtype: str, stamp_ns: int, raw, info=None) -> None:
+        buf = self._buf
+        key = (topic, msgtype)
+        if key not in self._keys:
+            self._keys.add(key)
+            buf.append((topic, msgtype, None, info))       # the connection, made before the time is checked
+        buf.append((topic, msgtype, bag_time(self.path, self.storage, topic, stamp_ns), raw))
+        if len(buf) >= CHUNK_RECORDS:
+            self._send_records()
+
+    def close(self) -> None:
+        """Send what is queued and tell the helper to close the bag (does not wait for it)."""
+        if self.closed:
+            return
+        self.closed = True
+        if self._buf:
+            self._send_records()
+        self._send((_CLOSE,))
+
+    # ------------------------------------------------------------ the end
+    def send_report(self, report: dict | None) -> None:
+        """Hand the helper the report figures it is to draw after closing the bag (`report`:
+        ``plot_report``'s keywords, ``names`` included); returns at once."""
+        self.close()
+        if self._finish_sent:
+            return
+        if report is not None:
+            report = dict(report)
+            report['series'] = dict(vars(report['series']))     # plain arrays: the helper needs no replay module
+            th = report['thresholds']
+            report['thresholds'] = {k: getattr(th, k) for k in _fields(th)}
+        self._finish_sent = True
+        self._send((_FINISH, report))
+
+    def finish(self) -> dict:
+        """Wait for the helper and join it; returns its figures (records, CPU and wall seconds of its
+        parts, how long this process waited: for benchmarks, not for outputs). Raises
+        :class:`OutputProcessError` when it failed."""
+        self.send_report(None)
+        t0 = time.perf_counter()
+        msg = self._receive()
+        wait_s = time.perf_counter() - t0
+        if msg is None or msg[0] != 'ok':
+            self._fail(msg)
+        self._proc.join(JOIN_TIMEOUT_S)
+        self.stats = dict(msg[1], wait_s=wait_s, start_method=self.method)
+        self.shutdown()
+        return self.stats
+
+    def shutdown(self) -> None:
+        """Stop the helper if it still runs (a replay that ends in an exception) and release the pipes."""
+        p = self._proc
+        if p.is_alive():
+            p.terminate()
+            p.join(JOIN_TIMEOUT_S)
+            if p.is_alive():
+                p.kill()
+                p.join()
+        for c in (self._data, self._result):
+            c.close()
+
+    # ------------------------------------------------------------ internals
+    def _send_records(self):
+        buf, self._buf = self._buf, []
+        self.records += len(buf)
+        self._send(buf)
+        if self._result.poll():            # the helper answers before the end only when it failed
+            self._fail(self._receive())
+
+    def _send(self, obj):
+        try:
+            self._data.send_bytes(pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL))
+        except (BrokenPipeError, ConnectionResetError):    # the helper is gone: say why
+            self._fail(self._receive())
+
+    def _receive(self):
+        """The helper's answer, or None if it died without one."""
+        try:
+            while not self._result.poll(0.5):
+                if not self._proc.is_alive() and not self._result.poll(0):
+                    return None
+            return self._result.recv()
+        except (EOFError, OSError):
+            return None
+
+    def _fail(self, msg):
+        if msg is not None and msg[0] == 'error':
+            _tag, phase, written, text = msg
+            why = f'failed while {phase} ({written} records written): {text}'
+        else:
+            self._proc.join(JOIN_TIMEOUT_S)
+            code = self._proc.exitcode
+            how = f'was killed by signal {-code}' if code is not None and code < 0 else f'exited with code {code}'
+            why = f'{how} without an answer'
+        self.shutdown()
+        raise OutputProcessError(f'{self.path}: the output bag writer process {why}', path=self.path)
+
+
+def _fields(obj):
+    import dataclasses
+    if dataclasses.is_dataclass(obj):
+        return [f.name for f in dataclasses.fields(obj)]
+    return list(vars(obj))
+
+
+def _helper(data, result, ours, path, storage):
+    """The helper process: the BagWriter, then its report figures; one answer at the end (or at the
+    first failure, after which it reads and drops what comes until the pipe closes)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)        # Ctrl-C is the replay's: it stops this process
+    for c in ours:
+        c.close()
+    perf = time.perf_counter
+    stats = {'records': 0, 'write_s': 0.0, 'close_s': 0.0, 'report_s': 0.0, 'report': []}
+    phase = 'creating the bag'
+    n = 0
+    try:
+        writer = BagWriter(path, storage)
+        write, connect = writer.write, writer.connect
+        loads = pickle.loads
+        recv = data.recv_bytes
+        phase = 'writing'
+        while True:
+            msg = loads(recv())
+            if type(msg) is not list:
+                break
+            t0 = perf()
+            for topic, msgtype, stamp, raw in msg:
+                if stamp is None:
+                    connect(topic, msgtype, raw)
+                else:
+                    write(topic, msgtype, stamp, raw)
+                    n += 1
+            stats['write_s'] += perf() - t0
+            stats['records'] = n
+        if msg[0] != _CLOSE:
+            raise RuntimeError(f'unexpected message {msg[0]!r} before the bag was closed')
+        phase = 'closing the bag'
+        t0 = perf()
+        writer.close()
+        stats['close_s'] = perf() - t0
+        msg = loads(recv())
+        report = msg[1]
+        if report:
+            phase = 'drawing the report'
+            t0 = perf()
+            from rollover_monitor.plots.recording import plot_report
+            report['series'] = SimpleNamespace(**report['series'])
+            report['thresholds'] = SimpleNamespace(**report['thresholds'])
+            stats['report'] = [p.name for p in plot_report(**report)]
+            stats['report_s'] = perf() - t0
+        stats['cpu_s'] = time.process_time()
+        result.send(('ok', stats))
+    except BaseException as exc:  # noqa: BLE001 - everything goes back to the replay, named
+        text = f'{type(exc).__name__}: {exc}'
+        try:
+            result.send(('error', phase, n, text))
+        except OSError:
+            return
+        try:
+            while True:
+                data.recv_bytes()
+        except (EOFError, OSError):
+            pass
