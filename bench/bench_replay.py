@@ -5,12 +5,21 @@ The bag (written once into a temporary directory) is a long synthetic drive on a
 ``--seconds`` x 200 Hz IMU (default 250 s = 50,000 IMU messages) + 10 Hz CAN slope + 20 Hz wheel
 speed. The ceiling is ``AnyReader.messages()`` + ``deserialize()`` over every message. The replay
 is ``rollover_monitor.recordings.replay.replay`` with its defaults (the state at output_rate_hz,
-level and stop on change, diagnostics, report plots, summary), timed end to end; its parts are
-timed by wrapping the functions that do them (wrapper overhead < 1 us per call). A second,
-untimed replay of the same bag checks that summary.json and every output-bag message are
-byte-identical. Acceptance: ratio >= 0.25 (goal 0.5).
+level and stop on change, diagnostics, report plots, summary), timed end to end.
 
-    .venv/bin/python bench/bench_replay.py [--seconds 250] [--storage mcap|sqlite3]
+Its parts are timed by wrapping the functions that do them (wrapper overhead < 1 us per call).
+From ``WRITER_PROCESS_MIN_MESSAGES`` messages (the default bag has more) the replay writes the
+output bag and draws ``HELPER_FIGURES`` in a helper process, which wrappers here cannot see: the
+replay's process then shows what it spends queueing records for the helper (pickling, the pipe)
+and waiting for it at the end, and the helper's own figures (its CPU seconds, the wall seconds
+of its writes, its close and its figures; ``ReplayResult.helper``) are listed apart, beside the
+replay's time, not inside it. The CPU ratio counts the CPU seconds of both processes.
+``--writer-process no`` replays with the in-process writer instead, for comparison.
+
+A second, untimed replay of the same bag checks that summary.json and every output-bag message
+are byte-identical. Acceptance: ratio >= 0.25 (goal 0.5).
+
+    .venv/bin/python bench/bench_replay.py [--seconds 250] [--storage mcap|sqlite3] [--writer-process auto|yes|no]
 """
 from __future__ import annotations
 
@@ -37,6 +46,7 @@ import rollover_monitor.plots.recording as plots  # noqa: E402
 from rollover_monitor.recordings import bagmsg, synthetic  # noqa: E402
 from rollover_monitor.recordings import replay as replay_mod  # noqa: E402
 from rollover_monitor.recordings.bag import BagWriter  # noqa: E402
+from rollover_monitor.recordings.output_process import OutputProcess  # noqa: E402
 from rollover_monitor.recordings.schedule import OutputSchedule  # noqa: E402
 from rollover_monitor.tractor import load_tractor  # noqa: E402
 
@@ -100,7 +110,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--seconds', type=float, default=250.0, help='recording length (200 Hz IMU), default 250 s')
     ap.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
+    ap.add_argument('--writer-process', choices=('auto', 'yes', 'no'), default='auto',
+                    help='output bag in a helper process: auto (the replay\'s default), yes, no')
     args = ap.parse_args(argv)
+    writer_process = {'auto': None, 'yes': True, 'no': False}[args.writer_process]
     tractor = load_tractor(default_tractor_file())
     with tempfile.TemporaryDirectory(prefix='bench_replay_') as tmp:
         bag = Path(tmp) / 'bag'
@@ -124,47 +137,77 @@ def main(argv=None) -> int:
         for name in ('after_update', 'after_tick'):
             tm.wrap(OutputSchedule, name, 'outputs: state, level/stop, diagnostics')
         tm.wrap(bagmsg, 'serialize', 'output bag: serialise')
-        tm.wrap(BagWriter, 'write', 'output bag: write (inputs + outputs)')
+        helper_expected = writer_process or (writer_process is None and n_msgs >= replay_mod.WRITER_PROCESS_MIN_MESSAGES)
+        if not helper_expected:
+            # (not wrapped when a forked helper would inherit the wrapper: its writes are timed by the helper)
+            tm.wrap(BagWriter, 'write', 'output bag: write (inputs + outputs)')
+        tm.wrap(OutputProcess, 'write', 'output bag: queue for the helper (+ pickle, pipe)')
+        tm.wrap(OutputProcess, 'close', 'output bag: queue for the helper (+ pickle, pipe)')
+        tm.wrap(OutputProcess, '_send', '  of which pickle + pipe (blocks when full)')
         tm.wrap(plots, 'plot_report', 'report plots')
         tm.wrap(replay_mod, 'build_summary', 'summary')
         tm.wrap(replay_mod, 'write_summary', 'summary')
         try:
             t0, c0 = time.perf_counter(), time.process_time()
-            res = replay_mod.replay(bag, Path(tmp) / 'out', tractor=tractor)
+            res = replay_mod.replay(bag, Path(tmp) / 'out', tractor=tractor, writer_process=writer_process)
             t_replay, cpu_replay = time.perf_counter() - t0, time.process_time() - c0
         finally:
             tm.restore()
+        helper = res.helper
+        cpu_helper = helper['cpu_s'] if helper else 0.0
         rate = res.messages / t_replay
         print(f'replay: monitor + all outputs + report   {rate:10,.0f} msg/s  ({t_replay:.2f} s, '
               f'{sum(res.summary["outputs"].values()):,} output messages)')
         ratio = rate / rate_ceil
         print(f'ratio replay / ceiling: {ratio:.3f}   ({"meets" if ratio >= 0.25 else "MISSES"} the 0.25 floor; '
               f'goal 0.5 {"met" if ratio >= 0.5 else "not met"})')
-        cpu_ratio = (res.messages / cpu_replay) / (n_ceil / cpu_ceil)
-        print(f'ratio in CPU time (each run\'s own process CPU seconds, not its share of a busy machine): '
-              f'{cpu_ratio:.3f}   (replay {res.messages / cpu_replay:,.0f} msg per CPU second)')
+        cpu_all = cpu_replay + cpu_helper
+        cpu_ratio = (res.messages / cpu_all) / (n_ceil / cpu_ceil)
+        both = f'; replay {cpu_replay:.2f} s + helper {cpu_helper:.2f} s' if helper else ''
+        print(f'ratio in CPU time (each run\'s own process CPU seconds, not its share of a busy machine; '
+              f'the replay\'s helper included): {cpu_ratio:.3f}   (replay {res.messages / cpu_all:,.0f} msg per '
+              f'CPU second{both})')
         out_size = sum(p.stat().st_size for p in (Path(tmp) / 'out' / 'output_bag').iterdir())
         print(f'load average after the replay {os.getloadavg()[0]:.1f}')
         print(f'output bag: {out_size / 1e6:.1f} MB, {sum(res.summary["outputs"].values()):,} output messages '
               f'({", ".join(f"{k} {v:,}" for k, v in sorted(res.summary["outputs"].items()))})')
-        print('where the replay time goes:')
+        where = 'where the replay time goes' + (' (the replay\'s process):' if helper else ':')
+        print(where)
+        keys = ['monitor: estimator + risk', 'outputs: state, level/stop, diagnostics', 'output bag: serialise']
+        if helper:
+            keys += ['output bag: queue for the helper (+ pickle, pipe)', '  of which pickle + pipe (blocks when full)',
+                     'report plots', 'waiting for the helper at the end']
+            tm.t['report plots'] = tm.t.get('report plots', 0.0)
+            tm.t['waiting for the helper at the end'] = helper['wait_s']
+        else:
+            keys += ['output bag: write (inputs + outputs)', 'report plots']
+        keys.append('summary')
         accounted = 0.0
-        for key in ('monitor: estimator + risk', 'outputs: state, level/stop, diagnostics',
-                    'output bag: serialise', 'output bag: write (inputs + outputs)', 'report plots', 'summary'):
+        for key in keys:
             t = tm.t.get(key, 0.0)
-            accounted += t
-            per = f'{t / n_imu * 1e6:7.1f} us per IMU message' if key != 'report plots' and key != 'summary' else ''
-            print(f'  {key:<48} {t:7.2f} s  {100 * t / t_replay:5.1f} %  {per}')
+            if not key.startswith(' '):
+                accounted += t
+            label = key + (' (its share)' if helper and key == 'report plots' else '')
+            per = f'{t / n_imu * 1e6:7.1f} us per IMU message' if key.startswith(('monitor', 'outputs', 'output bag', '  of')) else ''
+            print(f'  {label:<52} {t:7.2f} s  {100 * t / t_replay:5.1f} %  {per}')
         rest = t_replay - accounted
-        print(f'  {"read + deserialise + conversions + loop":<48} {rest:7.2f} s  {100 * rest / t_replay:5.1f} %  '
+        print(f'  {"read + deserialise + conversions + loop":<52} {rest:7.2f} s  {100 * rest / t_replay:5.1f} %  '
               f'{rest / n_imu * 1e6:7.1f} us per IMU message')
+        if helper:
+            print(f'helper process ({helper["start_method"]}; beside the replay, in parallel): '
+                  f'{cpu_helper:.2f} CPU s, {helper["records"]:,} records')
+            for label, t in (('output bag: write (inputs + outputs)', helper['write_s']),
+                             ('output bag: close', helper['close_s']),
+                             (f'report plots ({", ".join(helper["report"])})', helper['report_s'])):
+                per = f'{t / n_imu * 1e6:7.1f} us per IMU message' if label.startswith('output bag: write') else ''
+                print(f'  {label:<52} {t:7.2f} s  {100 * t / t_replay:5.1f} %  {per}')
         mon = tm.t['monitor: estimator + risk']
         print(f'monitor alone would allow at most {res.messages / mon:,.0f} msg/s '
               f'({mon / tm.n["monitor: estimator + risk"] * 1e6:.0f} us per monitor step, '
               f'{tm.n["monitor: estimator + risk"]:,} steps incl. {res.summary["ticks"]:,} ticks)')
         print('monitor step / ceiling read per message: {:.1f}x'.format(
             (mon / tm.n['monitor: estimator + risk']) / (t_ceil / n_ceil)))
-        replay_mod.replay(bag, Path(tmp) / 'out2', tractor=tractor)
+        replay_mod.replay(bag, Path(tmp) / 'out2', tractor=tractor, writer_process=writer_process)
         same_summary = (Path(tmp) / 'out' / 'summary.json').read_bytes() == (Path(tmp) / 'out2' / 'summary.json').read_bytes()
         same_bag = _bag_messages(Path(tmp) / 'out' / 'output_bag') == _bag_messages(Path(tmp) / 'out2' / 'output_bag')
         print(f'two replays: summary.json {"identical" if same_summary else "DIFFERENT"}, output-bag messages '

@@ -26,6 +26,29 @@ topics of the recording that the monitor publishes itself are kept as ``/recorde
 A damaged bag is replayed up to the damage; everything is written, the summary says
 ``"complete": false``, and :class:`DamagedRecordingError` is raised at the end (its
 ``result`` attribute holds the :class:`ReplayResult`).
+
+Output side in a helper process (``recordings.output_process``): from
+``WRITER_PROCESS_MIN_MESSAGES`` messages in the bag's index (``writer_process=None``; ``True`` /
+``False`` force it), the output bag is written by a helper process, so that its ~70,000 writes
+of a long recording run beside the monitor on a second core. The replay makes the same write
+calls either way (``self.writer.write``: a ``BagWriter`` in this process, or an
+``OutputProcess`` that sends them in chunks to the helper's ``BagWriter``, which makes them in
+the same order), so the output bag is byte-identical. After closing the bag the helper draws
+``HELPER_FIGURES`` while this process draws the rest of the report (the same PNGs). The
+monitor, the series, the black box and the summary stay in this process. Below the threshold
+(the test suite's small bags) a process would cost more than it saves.
+
+What a failure of the helper means: a message whose bag time no bag can store (a corrupt CAN-log
+stamp) is refused in this process, before it is queued, by the check ``BagWriter.write`` makes
+(``bag.bag_time``), so a corrupt input stops the replay at the same message with the same
+``DamagedRecordingError`` and the same outputs either way. Whatever else the helper fails on is
+the output itself, not damage in the recording (the bag cannot be created or written: permission,
+a full disk, the directory removed; or the helper died): it is not "replayed up to there" but
+raised as ``OutputProcessError`` (a ``BagWriteError``: one line and exit code 2 on the command
+line) naming the cause, when this process next sends a chunk or at the end. The replay then
+stops, writes no summary (as when an in-process writer cannot finish its bag) and the helper is
+terminated and joined. (An in-process writer's I/O error in the middle of the loop is still
+caught as corrupt data, as before.)
 """
 from __future__ import annotations
 
@@ -60,9 +83,9 @@ _PROGRESS_EVERY = 500
 #: from this many messages in the bag (its index), the output side runs in a helper process
 #: (``writer_process=None``); below it, starting a process costs more than it saves
 WRITER_PROCESS_MIN_MESSAGES = 20_000
-#: the report figures the helper process draws (the heaviest, ~45 % of the drawing); the rest
+#: the report figures the helper process draws (about half of the drawing time); the rest
 #: are drawn here at the same time
-HELPER_FIGURES = ('overview.png', 'time_to_rollover.png')
+HELPER_FIGURES = ('overview.png', 'margins.png')
 
 
 @dataclass

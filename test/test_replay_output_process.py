@@ -1,0 +1,189 @@
+"""Replay with its output side in a helper process (recordings.output_process): every output file
+byte-identical to the in-process writer's, with either start method; the helper's failures
+(disk full, killed, bag directory removed) raised in the replay's process, naming the cause, with
+no process left behind; data a bag cannot store stops both paths at the same message."""
+import errno
+import multiprocessing
+import os
+import shutil
+import signal
+from pathlib import Path
+
+import pytest
+from rosbags.highlevel import AnyReader
+
+from rollover_monitor import topics
+from rollover_monitor.recordings import bagmsg, output_process, synthetic
+from rollover_monitor.recordings import replay as replay_mod
+from rollover_monitor.recordings.bag import BagWriter
+from rollover_monitor.recordings.errors import DamagedRecordingError
+from rollover_monitor.recordings.output_process import OutputProcessError
+from rollover_monitor.recordings.replay import replay
+
+T0 = synthetic.T0_NS
+HITCH_DEF = 'float64 height\nbool raised\n'
+
+
+@pytest.fixture(scope='module')
+def module_tractor():
+    from rollover_monitor.paths import default_tractor_file
+    from rollover_monitor.tractor import load_tractor
+    return load_tractor(default_tractor_file())
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory):
+    """The tip (DANGER: black boxes), plus a passed-through topic of a known type, one of a type
+    the typestore does not know (its definition travels with its TopicInfo) and a recorded output."""
+    msgs = synthetic.tip_messages(12.0)
+    for i in range(6):
+        msgs.append(('/operator/note', 'std_msgs/msg/String', T0 + i * 1_000_000_000 + 500_000, {'data': f'note {i}'}))
+    for i in range(12):
+        msgs.append(('/hitch', 'tractor_msgs/msg/Hitch', T0 + i * 700_000_000 + 100_000,
+                     {'height': 0.1 * i, 'raised': bool(i % 2)}))
+    for i in range(3):
+        msgs.append((topics.LEVEL, 'std_msgs/msg/UInt8', T0 + i * 1_000_000_000, {'data': 0}))
+    msgs.sort(key=lambda m: m[2])
+    base = tmp_path_factory.mktemp('op')
+    return synthetic.write_bag(base / 'bag', msgs, extra_types={'tractor_msgs/msg/Hitch': HITCH_DEF})
+
+
+def read_all(bag_dir):
+    with AnyReader([Path(bag_dir)], default_typestore=bagmsg.typestore()) as r:
+        conns = sorted((c.topic, c.msgtype, c.msgdef.data, c.digest, str(c.ext)) for c in r.connections)
+        return conns, [(c.topic, c.msgtype, t, bytes(raw)) for c, t, raw in r.messages()]
+
+
+def files(out: Path) -> dict:
+    return {p.relative_to(out).as_posix(): p.read_bytes() for p in sorted(out.rglob('*')) if p.is_file()}
+
+
+def no_helper_left():
+    return multiprocessing.active_children() == []
+
+
+@pytest.mark.parametrize('method', ['fork', 'forkserver'])
+def test_helper_process_writes_the_same_bytes(bag, module_tractor, tmp_path, monkeypatch, method):
+    monkeypatch.setattr(output_process, 'CHUNK_RECORDS', 97)          # many chunks, uneven
+    monkeypatch.setattr(output_process, 'start_method', lambda: method)
+    kw = dict(tractor=module_tractor, blackbox=True, names={'bag': 'op'})
+    a = replay(bag, tmp_path / 'here', writer_process=False, **kw)
+    b = replay(bag, tmp_path / 'helper', writer_process=True, **kw)
+    assert no_helper_left()
+    assert a.helper is None
+    assert b.helper['start_method'] == method and b.helper['report'] == list(replay_mod.HELPER_FIGURES)
+    conns_a, msgs_a = read_all(tmp_path / 'here' / 'output_bag')
+    conns_b, msgs_b = read_all(tmp_path / 'helper' / 'output_bag')
+    assert conns_a == conns_b and msgs_a == msgs_b
+    assert b.helper['records'] == len(msgs_b)
+    assert {'/hitch', '/operator/note', '/recorded' + topics.LEVEL, topics.STATE} <= {c[0] for c in conns_b}
+    assert a.summary['blackbox'] and a.summary == b.summary
+    fa, fb = files(tmp_path / 'here'), files(tmp_path / 'helper')
+    assert sorted(fa) == sorted(fb)
+    assert {'summary.json', 'summary.txt', 'report/overview.png', 'report/levels.png'} <= set(fa)
+    different = [name for name in fa if fa[name] != fb[name]]
+    assert different == []                  # output bag, black boxes, every PNG, summary.json and .txt
+
+
+def test_automatic_choice_by_message_count(bag, module_tractor, tmp_path, monkeypatch):
+    small = replay(bag, tmp_path / 'a', tractor=module_tractor)
+    assert small.helper is None             # below WRITER_PROCESS_MIN_MESSAGES: today's in-process writer
+    monkeypatch.setattr(replay_mod, 'WRITER_PROCESS_MIN_MESSAGES', 100)
+    big = replay(bag, tmp_path / 'b', tractor=module_tractor)
+    assert big.helper is not None and big.summary == small.summary
+    assert no_helper_left()
+
+
+def _in_helper_after(n, action, monkeypatch, method_name='write'):
+    """Patch BagWriter.<method_name> so that, in the (forked) helper only, call number `n` runs `action`."""
+    parent = os.getpid()
+    real = getattr(BagWriter, method_name)
+    calls = [0]
+
+    def patched(self, *a, **k):
+        if os.getpid() != parent:
+            calls[0] += 1
+            if calls[0] == n:
+                action(self)
+        return real(self, *a, **k)
+    monkeypatch.setattr(BagWriter, method_name, patched)
+    monkeypatch.setattr(output_process, 'start_method', lambda: 'fork')     # the helper inherits the patch
+
+
+def test_disk_full_in_the_helper_is_raised_with_its_cause(bag, module_tractor, tmp_path, monkeypatch):
+    def full(_writer):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    _in_helper_after(301, full, monkeypatch)
+    with pytest.raises(OutputProcessError) as info:
+        replay(bag, tmp_path / 'out', tractor=module_tractor, writer_process=True)
+    text = str(info.value)
+    assert 'output_bag' in text and 'while writing (300 records written)' in text
+    assert 'OSError: [Errno 28] No space left on device' in text
+    assert not (tmp_path / 'out' / 'summary.json').exists()      # no summary of a replay whose outputs failed
+    assert no_helper_left()
+
+
+def test_killed_helper_is_raised(bag, module_tractor, tmp_path, monkeypatch):
+    _in_helper_after(200, lambda _w: os.kill(os.getpid(), signal.SIGKILL), monkeypatch)
+    with pytest.raises(OutputProcessError, match='writer process was killed by signal 9'):
+        replay(bag, tmp_path / 'out', tractor=module_tractor, writer_process=True)
+    assert no_helper_left()
+
+
+def test_bag_directory_removed_before_the_helper_closes_it(bag, module_tractor, tmp_path, monkeypatch):
+    _in_helper_after(1, lambda w: shutil.rmtree(w.path), monkeypatch, 'close')
+    with pytest.raises(OutputProcessError) as info:
+        replay(bag, tmp_path / 'out', tractor=module_tractor, writer_process=True)
+    text = str(info.value)
+    assert 'while closing the bag' in text and 'cannot finish bag' in text and 'No such file or directory' in text
+    assert no_helper_left()
+
+
+def test_an_exception_in_the_replay_stops_the_helper(bag, module_tractor, tmp_path, monkeypatch):
+    real = replay_mod.Replayer._pass_through
+    calls = [0]
+
+    def interrupted(self, m):
+        calls[0] += 1
+        if calls[0] == 10:
+            raise KeyboardInterrupt
+        return real(self, m)
+    monkeypatch.setattr(replay_mod.Replayer, '_pass_through', interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        replay(bag, tmp_path / 'out', tractor=module_tractor, writer_process=True)
+    assert no_helper_left()
+
+
+def test_a_time_no_bag_can_store_stops_both_paths_at_the_same_message(module_tractor, tmp_path, monkeypatch):
+    """A CAN log frame stamped before 1970 (a corrupt log): the bag refuses its time. It is the first
+    wheel-speed frame, so the refused message's connection is in the bag either way."""
+    from rollover_monitor.can.encode import encode_ssi2, encode_wbsd
+    monkeypatch.setattr(output_process, 'CHUNK_RECORDS', 50)
+    bag = synthetic.write_bag(tmp_path / 'bag', synthetic.tip_messages(6.0))
+    frames = []
+    for i in range(60):
+        s = T0 + i * 100_000_000 + 3_000_000
+        frames.append((s, *encode_ssi2(synthetic.roll_profile(i * 0.1)[0], 0.0), True))
+    frames.sort()
+    frames.insert(30, (-5_000_000, *encode_wbsd(1.0), True))
+    results = {}
+    out = tmp_path / 'out'          # one directory: the error names the output bag
+    for wp in (False, True):
+        with pytest.raises(DamagedRecordingError) as info:
+            replay(bag, out, tractor=module_tractor, can_frames=iter(frames), can_name='x.log', writer_process=wp)
+        results[wp] = (str(info.value), info.value.result.summary, files(out))
+    assert no_helper_left()
+    text = results[False][0]
+    assert 'corrupt data after' in text and 'a bag time cannot be negative' in text
+    assert results[True][0] == text and results[True][1] == results[False][1]
+    assert results[True][2] == results[False][2]
+    _conns, msgs = read_all(out / 'output_bag')
+    assert topics.CAN_WHEEL_SPEED in {c[0] for c in _conns}
+    assert topics.CAN_WHEEL_SPEED not in {m[0] for m in msgs}
+
+
+def test_report_figures_drawn_apart_are_the_figures_drawn_together(tmp_path):
+    from rollover_monitor.plots import recording
+    with pytest.raises(ValueError, match='unknown report figures'):
+        recording.plot_report(replay_mod.Series(), tmp_path, None, 0.0, names=['nope.png'])
+    assert [p.name for p in recording.report_paths(tmp_path)] == list(recording.FIGURES)
