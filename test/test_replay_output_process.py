@@ -123,9 +123,22 @@ def test_disk_full_in_the_helper_is_raised_with_its_cause(bag, module_tractor, t
     assert no_helper_left()
 
 
+def test_command_line_gives_one_line_and_exit_code_2(bag, tmp_path, monkeypatch, capsys):
+    from rollover_monitor import cli
+
+    def full(_writer):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    _in_helper_after(50, full, monkeypatch)
+    monkeypatch.setattr(replay_mod, 'WRITER_PROCESS_MIN_MESSAGES', 1)
+    rc = cli.main(['replay', str(bag), '--out', str(tmp_path / 'out'), '--quiet'])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and 'No space left on device' in err[0]
+    assert no_helper_left()
+
+
 def test_killed_helper_is_raised(bag, module_tractor, tmp_path, monkeypatch):
     _in_helper_after(200, lambda _w: os.kill(os.getpid(), signal.SIGKILL), monkeypatch)
-    with pytest.raises(OutputProcessError, match='writer process was killed by signal 9'):
+    with pytest.raises(OutputProcessError, match="output process was killed by signal 9"):
         replay(bag, tmp_path / 'out', tractor=module_tractor, writer_process=True)
     assert no_helper_left()
 

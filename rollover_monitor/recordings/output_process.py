@@ -204,7 +204,7 @@ class OutputProcess:
             how = f'was killed by signal {-code}' if code is not None and code < 0 else f'exited with code {code}'
             why = f'{how} without an answer'
         self.shutdown()
-        raise OutputProcessError(f'{self.path}: the output bag writer process {why}', path=self.path)
+        raise OutputProcessError(f'{self.path}: the replay\'s output process {why}', path=self.path)
 
 
 def _fields(obj):
