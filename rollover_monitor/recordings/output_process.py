@@ -17,18 +17,22 @@ a full disk, the directory removed) or the helper dying; that is reported as
 :class:`OutputProcessError` (a ``BagWriteError``) naming the cause, at the next chunk sent or at the
 end, and the helper is always joined or terminated.
 
-After the bag is closed, :meth:`OutputProcess.finish` hands the helper the report figures it is
-to draw (``plot_report(..., names=...)``) and waits for its result: the replay's process draws the
-other figures meanwhile.
+:meth:`OutputProcess.send_report` hands the helper the report figures it is to draw after
+closing the bag (``plot_report(..., names=...)``, the series as plain arrays); the replay's
+process draws the other figures meanwhile, then :meth:`OutputProcess.finish` waits for the
+helper's answer and joins it.
 
 Start method (:func:`start_method`): ``fork`` (about 10 ms; the helper inherits the imported
 modules, matplotlib included) when the process runs no other Python thread and has not imported
 rclpy (whose DDS threads are native, invisible to ``threading``: a forked child of a process with
 running threads can inherit a lock held by one of them); otherwise ``forkserver`` (a clean
-process forked from a server without those threads; a slower first start).
+process forked from a server without those threads; a slower first start, and the helper
+imports what it needs itself, about 0.5 s in which the replay may fill the pipe and wait). As for
+any program using ``forkserver`` or ``spawn``, a script that replays from a process with threads
+needs the ``if __name__ == '__main__':`` guard (the helper imports the main module).
 
-Main blocks on the helper only when the pipe is full (its buffer is raised to ``PIPE_BYTES``,
-about three chunks) and at the end.
+The replay's process blocks on the helper only when the pipe is full (its buffer is raised to
+``PIPE_BYTES``, about three chunks) and at the end.
 """
 from __future__ import annotations
 
@@ -57,10 +61,12 @@ class OutputProcessError(BagWriteError):
 
 
 def start_method() -> str:
-    """'fork' when no other thread runs here (no Python thread, rclpy not imported), else 'forkserver'."""
-    if threading.active_count() == 1 and 'rclpy' not in sys.modules:
+    """'fork' when no other thread runs here (no Python thread, rclpy not imported), else 'forkserver'
+    ('spawn' where there is none)."""
+    methods = multiprocessing.get_all_start_methods()
+    if 'fork' in methods and threading.active_count() == 1 and 'rclpy' not in sys.modules:
         return 'fork'
-    return 'forkserver'
+    return 'forkserver' if 'forkserver' in methods else 'spawn'
 
 
 def _widen(conn) -> None:

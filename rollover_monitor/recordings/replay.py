@@ -29,8 +29,9 @@ A damaged bag is replayed up to the damage; everything is written, the summary s
 
 Output side in a helper process (``recordings.output_process``): from
 ``WRITER_PROCESS_MIN_MESSAGES`` messages in the bag's index (``writer_process=None``; ``True`` /
-``False`` force it), the output bag is written by a helper process, so that its ~70,000 writes
-of a long recording run beside the monitor on a second core. The replay makes the same write
+``False`` force it), the output bag is written by a helper process, so that the writes of a
+long recording (70,000 for the 250 s bag of ``bench/bench_replay.py``) run beside the monitor on
+a second core. The replay makes the same write
 calls either way (``self.writer.write``: a ``BagWriter`` in this process, or an
 ``OutputProcess`` that sends them in chunks to the helper's ``BagWriter``, which makes them in
 the same order), so the output bag is byte-identical. After closing the bag the helper draws
