@@ -137,7 +137,8 @@ def main(argv=None) -> int:
         for name in ('after_update', 'after_tick'):
             tm.wrap(OutputSchedule, name, 'outputs: state, level/stop, diagnostics')
         tm.wrap(bagmsg, 'serialize', 'output bag: serialise')
-        helper_expected = writer_process or (writer_process is None and n_msgs >= replay_mod.WRITER_PROCESS_MIN_MESSAGES)
+        helper_expected = writer_process or (writer_process is None
+                                             and n_msgs >= replay_mod.WRITER_PROCESS_MIN_MESSAGES)
         if not helper_expected:
             # (not wrapped when a forked helper would inherit the wrapper: its writes are timed by the helper)
             tm.wrap(BagWriter, 'write', 'output bag: write (inputs + outputs)')
@@ -177,7 +178,6 @@ def main(argv=None) -> int:
         if helper:
             keys += ['output bag: queue for the helper (+ pickle, pipe)', '  of which pickle + pipe (blocks when full)',
                      'report plots', 'waiting for the helper at the end']
-            tm.t['report plots'] = tm.t.get('report plots', 0.0)
             tm.t['waiting for the helper at the end'] = helper['wait_s']
         else:
             keys += ['output bag: write (inputs + outputs)', 'report plots']
@@ -188,7 +188,8 @@ def main(argv=None) -> int:
             if not key.startswith(' '):
                 accounted += t
             label = key + (' (its share)' if helper and key == 'report plots' else '')
-            per = f'{t / n_imu * 1e6:7.1f} us per IMU message' if key.startswith(('monitor', 'outputs', 'output bag', '  of')) else ''
+            per_imu = key.startswith(('monitor', 'outputs', 'output bag', '  of'))
+            per = f'{t / n_imu * 1e6:7.1f} us per IMU message' if per_imu else ''
             print(f'  {label:<52} {t:7.2f} s  {100 * t / t_replay:5.1f} %  {per}')
         rest = t_replay - accounted
         print(f'  {"read + deserialise + conversions + loop":<52} {rest:7.2f} s  {100 * rest / t_replay:5.1f} %  '
