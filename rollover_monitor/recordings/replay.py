@@ -56,6 +56,7 @@ from __future__ import annotations
 import heapq
 import math
 import sys
+import time
 from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -272,8 +273,7 @@ class Replayer:
 
     # ------------------------------------------------------------ main
     def run(self, bag_path, out_dir, can_frames=None, can_name=None) -> ReplayResult:
-        import time as _time
-        wall0 = _time.perf_counter()
+        wall0 = time.perf_counter()
         out_dir = Path(out_dir)
         reader = BagReader(bag_path, self.remap)
         can_log = can_frames is not None
@@ -316,7 +316,6 @@ class Replayer:
                 self.writer.shutdown()
 
     def _run(self, reader, bag_path, out_dir, can_log, can_frames, can_name, decoder, wall0):
-        import time as _time
         self.blackbox = None
         if self.use_blackbox:
             self.blackbox = BlackBox(float(self.values.get('blackbox.pre_s', 10.0)),
@@ -407,7 +406,7 @@ class Replayer:
             pngs = plot_report(**report)
         summary = build_summary(self, reader, bag_path, can_name, decoder, error, out_dir, bb_paths, pngs)
         text = write_summary(summary, out_dir)
-        wall = _time.perf_counter() - wall0
+        wall = time.perf_counter() - wall0
         files = [out_dir / 'output_bag', *pngs, out_dir / 'summary.json', out_dir / 'summary.txt', *bb_paths]
         result = ReplayResult(out_dir, summary, text, files, wall, self.messages, error, helper)
         if error is not None:
