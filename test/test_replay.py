@@ -212,6 +212,72 @@ def test_fast_serialisers_match_rosbags():
     assert math.isnan(bagmsg.deserialize(nan, 'std_msgs/msg/Float64').data)
 
 
+def _same_sample(a, b):
+    assert a.stamp_ns == b.stamp_ns
+    for x, y in ((a.gyro, b.gyro), (a.accel, b.accel)):                # bit for bit, NaN too
+        assert type(x) is type(y) is list and np.array(x).tobytes() == np.array(y).tobytes(), (x, y)
+    for x, y in ((a.gyro_cov, b.gyro_cov), (a.accel_cov, b.accel_cov)):
+        assert x is y or (isinstance(x, np.ndarray) and np.array_equal(x, y, equal_nan=True)), (x, y)
+
+
+def test_imu_read_from_its_bytes_equals_rosbags():
+    """The replay reads sensor_msgs/Imu straight from its CDR bytes: the same sample and frame as
+    rosbags' deserialiser + conversions.imu_sample, or None (then rosbags reads it) for any
+    byte layout it does not take."""
+    from rollover_monitor import conversions
+    imu = 'sensor_msgs/msg/Imu'
+    covs = [[0.0] * 9, [-1.0] + [0.0] * 8, [math.nan] * 9, [1e-4, 0, 0, 0, 2e-4, 0, 0, 0, 3e-4],
+            [1.0, 2.0, 3.0, 2.0, 5.0, 6.0, 3.0, 6.0, math.inf]]
+    checked = 0
+    for frame in ('', 'i', 'im', 'imu', 'imu_', 'imu_l', 'imu_li', 'imu_lin', 'imu_link', 'grüße', 'x' * 37):
+        for k, cov in enumerate(covs):
+            fields = {'header': {'stamp': {'sec': 1_700_000_000 + k, 'nanosec': 999_999_999 - k}, 'frame_id': frame},
+                      'orientation': {'w': 1.0}, 'angular_velocity': {'x': 0.01 * k, 'y': -0.5, 'z': math.nan},
+                      'angular_velocity_covariance': cov, 'linear_acceleration': {'x': 0.1, 'y': 1.5, 'z': 9.8},
+                      'linear_acceleration_covariance': covs[-1 - k]}
+            raw = bagmsg.serialize(imu, fields)
+            msg = bagmsg.deserialize(raw, imu)
+            sample, frame_id = bagmsg.imu_sample_of_cdr(raw)
+            assert frame_id == msg.header.frame_id == frame
+            _same_sample(sample, conversions.imu_sample(msg))
+            checked += 1
+    assert checked == 55
+    raw = bagmsg.serialize(imu, {'header': {'stamp': {'sec': 3, 'nanosec': 4}, 'frame_id': 'imu'}})
+    assert bagmsg.imu_sample_of_cdr(raw) is not None
+    assert bagmsg.imu_sample_of_cdr(raw[:-8]) is None                  # too short
+    assert bagmsg.imu_sample_of_cdr(raw + bytes(8)) is None            # longer than one message
+    assert bagmsg.imu_sample_of_cdr(b'\x00\x00' + raw[2:]) is None     # big-endian header
+    unterminated = raw[:19] + b'x' + raw[20:]                          # the frame_id's NUL overwritten
+    assert bagmsg.imu_sample_of_cdr(unterminated) is None
+    bad_utf8 = raw[:16] + b'\xff' + raw[17:]
+    assert bagmsg.imu_sample_of_cdr(bad_utf8) is None
+    with pytest.raises(Exception):
+        bagmsg.deserialize(bad_utf8, imu)                              # and rosbags refuses it
+    for length in (0, 2 ** 31):                                        # a string length no message has
+        assert bagmsg.imu_sample_of_cdr(raw[:12] + length.to_bytes(4, 'little') + raw[16:]) is None
+
+
+def test_imu_read_from_its_bytes_on_the_recordings(tip_bags):
+    """Every IMU message of a recording the tests write, read both ways."""
+    bags, _ = tip_bags
+    n = 0
+    for bag in bags.values():
+        with BagReader(bag) as r:
+            for m in r.messages():
+                if m.msgtype == 'sensor_msgs/msg/Imu':
+                    sample, frame_id = bagmsg.imu_sample_of_cdr(m.raw)
+                    msg = r.deserialize(m.raw, m.msgtype)
+                    assert frame_id == msg.header.frame_id
+                    _same_sample(sample, conversions_imu(msg))
+                    n += 1
+    assert n > 1000
+
+
+def conversions_imu(msg):
+    from rollover_monitor import conversions
+    return conversions.imu_sample(msg)
+
+
 def test_builder_fills_defaults_and_nests():
     imu = bagmsg.build('sensor_msgs/msg/Imu', {'header': {'stamp': {'sec': 3}}, 'linear_acceleration': {'z': 9.8}})
     assert imu.header.stamp.sec == 3 and imu.header.frame_id == '' and imu.linear_acceleration.z == 9.8

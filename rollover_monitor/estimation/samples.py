@@ -71,19 +71,24 @@ def covariance_or_none(values: Sequence[float] | np.ndarray | None):
         return None
     if ((type(values) is np.ndarray and values.dtype == np.float64 and values.size == 9)
             or (type(values) is array.array and values.typecode == 'd' and len(values) == 9)):
-        # a message's float64[9] field (rosbags: ndarray, rclpy: array('d')): sensors send the
-        # same covariance with every sample, so equal bytes give the same read-only result
-        key = values.tobytes()
-        hit = _MEMO.get(key, _MISS)
-        if hit is _MISS:
-            hit = _covariance(np.frombuffer(key, dtype=np.float64))
-            if isinstance(hit, np.ndarray):
-                hit.setflags(write=False)
-            if len(_MEMO) >= _MEMO_SIZE:
-                _MEMO.clear()
-            _MEMO[key] = hit
-        return hit
+        # a message's float64[9] field (rosbags: ndarray, rclpy: array('d'))
+        return covariance_of_bytes(values.tobytes())
     return _covariance(values)
+
+
+def covariance_of_bytes(key: bytes):
+    """``covariance_or_none`` of the 72 bytes of a float64[9] field in this machine's byte order.
+    Sensors send the same covariance with every sample, so equal bytes give the same read-only
+    result."""
+    hit = _MEMO.get(key, _MISS)
+    if hit is _MISS:
+        hit = _covariance(np.frombuffer(key, dtype=np.float64))
+        if isinstance(hit, np.ndarray):
+            hit.setflags(write=False)
+        if len(_MEMO) >= _MEMO_SIZE:
+            _MEMO.clear()
+        _MEMO[key] = hit
+    return hit
 
 
 _MEMO: dict = {}

@@ -7,11 +7,14 @@ gets the ROS default (0, 0.0, '', False, empty sequence, zero array).
 
 The types published at the IMU rate (std_msgs Float64 / UInt8 / Bool, geometry_msgs
 Vector3Stamped, diagnostic_msgs DiagnosticStatus / DiagnosticArray) are packed directly with
-``struct``; the tests check those bytes against rosbags' own serialiser.
+``struct``; the tests check those bytes against rosbags' own serialiser. The monitor's usual input,
+sensor_msgs/Imu, is read straight from its bytes (``imu_sample_of_cdr``) when they have the plain
+layout; the tests check that reading against rosbags' deserialiser and ``conversions.imu_sample``.
 """
 from __future__ import annotations
 
 import struct
+import sys
 from functools import lru_cache
 
 import numpy as np
@@ -19,6 +22,7 @@ from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from rollover_monitor import state_definition
+from rollover_monitor.estimation.samples import ImuSample, covariance_of_bytes
 
 _NUMPY = {
     'bool': np.bool_, 'byte': np.uint8, 'char': np.uint8, 'int8': np.int8, 'uint8': np.uint8,
@@ -275,3 +279,41 @@ def with_header_stamp(raw, stamp_ns: int) -> bytes:
     little = out[1] == 1
     struct.pack_into('<iI' if little else '>iI', out, 4, int(stamp_ns // 1_000_000_000), int(stamp_ns % 1_000_000_000))
     return bytes(out)
+
+
+# ---------------------------------------------------------------- the IMU input, read straight
+_HEADER = struct.Struct('<iII')       # stamp.sec, stamp.nanosec, frame_id length (incl. NUL)
+_VEC3 = struct.Struct('<3d')
+#: the bytes after the header (8-aligned): orientation (4 float64), its covariance (9), angular
+#: velocity (3), its covariance (9), linear acceleration (3), its covariance (9)
+_IMU_BODY = 37 * 8
+_LITTLE = sys.byteorder == 'little'
+
+
+def imu_sample_of_cdr(raw):
+    """``(ImuSample, frame_id)`` of the CDR bytes of a sensor_msgs/Imu, equal to
+    ``conversions.imu_sample`` of rosbags' message and its ``header.frame_id``; None when the bytes
+    are not the plain little-endian layout of exactly one message (a big-endian bag, an empty or
+    unterminated frame_id, a size that does not match), and then rosbags' deserialiser reads it
+    (and refuses what is corrupt)."""
+    n = len(raw)
+    if not _LITTLE or n < 16 + _IMU_BODY or raw[0] != 0 or raw[1] != 1:
+        return None
+    sec, nanosec, length = _HEADER.unpack_from(raw, 4)
+    end = 16 + length
+    if length == 0 or end > n or raw[end - 1] != 0:
+        return None
+    body = 4 + ((end - 4 + 7) & ~7)
+    if body + _IMU_BODY != n:
+        return None
+    try:
+        frame_id = bytes(raw[16:end - 1]).decode()
+    except UnicodeDecodeError:
+        return None
+    raw = bytes(raw)
+    g = body + 104                    # angular velocity; its covariance at + 24
+    a = body + 200                    # linear acceleration; its covariance at + 24
+    sample = ImuSample(sec * 1_000_000_000 + nanosec, list(_VEC3.unpack_from(raw, g)),
+                       list(_VEC3.unpack_from(raw, a)), covariance_of_bytes(raw[g + 24:g + 96]),
+                       covariance_of_bytes(raw[a + 24:a + 96]))
+    return sample, frame_id

@@ -477,24 +477,10 @@ class Replayer:
             tc.last_stamp = stamp
 
     def _feed(self, kind, msg, tc: TopicCounts, arrival_ns: int):
-        pl = self.pipeline
         if kind == 'imu':
-            sample = conversions.imu_sample(msg)
-            step = pl.imu(sample, arrival_ns, msg.header.frame_id)
-            out = step.out
-            ok = out.accepted or out.reason == 'time_reset'
-            self._after(step)
-            if ok:
-                tc.processed += 1
-            else:
-                tc.reject(out.reason)
-            a = sample.accel
-            try:
-                self.series.acc_t_ns.append(sample.stamp_ns)
-                self.series.acc_roll_deg.append(math.degrees(math.atan2(float(a[1]), float(a[2]))))
-            except (TypeError, ValueError, IndexError):
-                pass
+            self._feed_imu(conversions.imu_sample(msg), msg.header.frame_id, tc, arrival_ns)
             return
+        pl = self.pipeline
         meas = conversions.input_measurements(kind, msg)
         used, reasons = False, []
         for m in meas:
@@ -513,6 +499,22 @@ class Replayer:
             self.series.can_t_ns.append(meas[0].stamp_ns)
             self.series.can_roll_deg.append(math.degrees(meas[0].value))
 
+    def _feed_imu(self, sample, frame_id, tc: TopicCounts, arrival_ns: int):
+        step = self.pipeline.imu(sample, arrival_ns, frame_id)
+        out = step.out
+        ok = out.accepted or out.reason == 'time_reset'
+        self._after(step)
+        if ok:
+            tc.processed += 1
+        else:
+            tc.reject(out.reason)
+        a = sample.accel
+        try:
+            self.series.acc_t_ns.append(sample.stamp_ns)
+            self.series.acc_roll_deg.append(math.degrees(math.atan2(float(a[1]), float(a[2]))))
+        except (TypeError, ValueError, IndexError):
+            pass
+
     def _bag_input(self, kind, key, m, reader):
         tc = self.counts[m.topic]
         self.writer.write(m.topic, m.msgtype, m.log_ns, m.raw, m.info)
@@ -521,6 +523,12 @@ class Replayer:
         stamp = bagmsg.header_stamp_ns(m.raw)
         self._order(tc, m.topic, key if stamp is None else stamp)
         tc.messages += 1
+        if kind == 'imu':
+            # the plain layout read straight from the bytes (equal to rosbags' message; tested)
+            read = bagmsg.imu_sample_of_cdr(m.raw)
+            if read is not None:
+                self._feed_imu(read[0], read[1], tc, key)
+                return
         try:
             msg = reader.deserialize(m.raw, m.msgtype)
         except Exception:  # noqa: BLE001 - corrupt CDR
