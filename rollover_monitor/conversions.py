@@ -64,6 +64,18 @@ def input_measurements(topic_kind: str, msg):
     return [speed_measurement(msg, topic_kind)]
 
 
+def plain_measurements(topic_kind: str, fields: dict) -> list:
+    """``input_measurements`` of a slope or speed message given as the plain dicts of
+    ``can_value_messages`` (the replay of a CAN log feeds these without building the message):
+    the same measurements, value for value."""
+    st = fields['header']['stamp']
+    s = int(st['sec']) * 1_000_000_000 + int(st['nanosec'])
+    if topic_kind == 'slope':
+        v = fields['vector']
+        return [ScalarMeasurement(s, 'roll', float(v['x'])), ScalarMeasurement(s, 'pitch', float(v['y']))]
+    return [ScalarMeasurement(s, topic_kind, float(fields['twist']['linear']['x']))]
+
+
 # ---------------------------------------------------------------- CAN values -> messages
 def can_value_messages(values, frame_id: str = 'base_link') -> list:
     """Decoded CAN values -> (topic, msgtype, stamp_ns, fields). Roll and pitch of one frame share a

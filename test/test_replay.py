@@ -199,6 +199,11 @@ def test_fast_serialisers_match_rosbags():
     cases += [('std_msgs/msg/Bool', {'data': v}) for v in (True, False)]
     cases += [('geometry_msgs/msg/Vector3Stamped', {'header': {'stamp': {'sec': 12, 'nanosec': 999}, 'frame_id': f},
                                                     'vector': {'x': 1.0, 'y': -2.0, 'z': 3.5}}) for f in strings]
+    cases += [('geometry_msgs/msg/TwistStamped', {'header': {'stamp': {'sec': -3, 'nanosec': 7}, 'frame_id': f},
+                                                  'twist': {'linear': {'x': 2.5, 'y': math.nan, 'z': 0.0},
+                                                            'angular': {'x': -1.0, 'y': 0.0, 'z': 1e-300}}})
+              for f in strings]
+    cases.append(('geometry_msgs/msg/TwistStamped', {}))
     for a in strings:
         for b in strings[:4]:
             st = {'level': 2, 'name': a, 'message': b, 'hardware_id': a + b,
@@ -276,6 +281,24 @@ def test_imu_read_from_its_bytes_on_the_recordings(tip_bags):
 def conversions_imu(msg):
     from rollover_monitor import conversions
     return conversions.imu_sample(msg)
+
+
+def test_plain_measurements_equal_those_of_the_built_message():
+    """A CAN log's decoded values are fed without building the message: the same measurements."""
+    from rollover_monitor import conversions
+    from rollover_monitor.can.decode import CanValue
+    values = [CanValue(st, q, v, 'test', 0) for st in (1, 999_999_999, 1_000_000_000, 1_700_000_000_123_456_789)
+              for q, v in (('roll', 0.25), ('pitch', -0.125), ('roll', math.nan), ('wheel_speed', 3.5),
+                           ('ground_speed', -0.75), ('ground_speed', math.inf))]
+    n = 0
+    for topic, msgtype, _st, fields in conversions.can_value_messages(values, 'base_link'):
+        kind = conversions.TOPIC_KINDS[topic]
+        built = conversions.input_measurements(kind, bagmsg.build(msgtype, fields))
+        plain = conversions.plain_measurements(kind, fields)
+        assert [(m.stamp_ns, m.quantity, np.float64(m.value).tobytes(), m.variance) for m in plain] == \
+            [(m.stamp_ns, m.quantity, np.float64(m.value).tobytes(), m.variance) for m in built]
+        n += 1
+    assert n == 16                       # per stamp: one slope (roll and pitch), three speeds
 
 
 def test_builder_fills_defaults_and_nests():

@@ -5,11 +5,12 @@ fields)`` with nested plain dicts. Here those dicts become rosbags message objec
 the typestore's field definitions, so any ROS 2 Jazzy type works) and CDR bytes. A missing field
 gets the ROS default (0, 0.0, '', False, empty sequence, zero array).
 
-The types published at the IMU rate (std_msgs Float64 / UInt8 / Bool, geometry_msgs
-Vector3Stamped, diagnostic_msgs DiagnosticStatus / DiagnosticArray) are packed directly with
-``struct``; the tests check those bytes against rosbags' own serialiser. The monitor's usual input,
-sensor_msgs/Imu, is read straight from its bytes (``imu_sample_of_cdr``) when they have the plain
-layout; the tests check that reading against rosbags' deserialiser and ``conversions.imu_sample``.
+The types published at the IMU rate or decoded from a CAN log at its rate (std_msgs Float64 /
+UInt8 / Bool, geometry_msgs Vector3Stamped / TwistStamped, diagnostic_msgs DiagnosticStatus /
+DiagnosticArray) are packed directly with ``struct``; the tests check those bytes against
+rosbags' own serialiser. The monitor's usual input, sensor_msgs/Imu, is read straight from its
+bytes (``imu_sample_of_cdr``) when they have the plain layout; the tests check that reading
+against rosbags' deserialiser and ``conversions.imu_sample``.
 """
 from __future__ import annotations
 
@@ -142,6 +143,17 @@ def _pack_vector3_stamped(fields):
     return bytes(out)
 
 
+def _pack_twist_stamped(fields):
+    out = bytearray(_CDR_LE)
+    _pack_header(out, fields.get('header', {}))
+    _align(out, 8)
+    tw = fields.get('twist', {})
+    for part in ('linear', 'angular'):
+        v = tw.get(part, {})
+        out += struct.pack('<3d', float(v.get('x', 0.0)), float(v.get('y', 0.0)), float(v.get('z', 0.0)))
+    return bytes(out)
+
+
 _U32 = struct.Struct('<I').pack
 _ZEROS = (b'', b'\x00', b'\x00\x00', b'\x00\x00\x00')
 
@@ -225,6 +237,7 @@ FAST = {
     'std_msgs/msg/UInt8': _pack_uint8,
     'std_msgs/msg/Bool': _pack_bool,
     'geometry_msgs/msg/Vector3Stamped': _pack_vector3_stamped,
+    'geometry_msgs/msg/TwistStamped': _pack_twist_stamped,
     'diagnostic_msgs/msg/DiagnosticStatus': _pack_diagnostic_status,
     'diagnostic_msgs/msg/DiagnosticArray': _pack_diagnostic_array,
 }

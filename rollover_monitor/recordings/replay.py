@@ -476,12 +476,14 @@ class Replayer:
         else:
             tc.last_stamp = stamp
 
-    def _feed(self, kind, msg, tc: TopicCounts, arrival_ns: int):
+    def _feed(self, kind, msg, tc: TopicCounts, arrival_ns: int, meas=None):
+        """Feed one input message (`meas`: its measurements when they are already known)."""
         if kind == 'imu':
             self._feed_imu(conversions.imu_sample(msg), msg.header.frame_id, tc, arrival_ns)
             return
         pl = self.pipeline
-        meas = conversions.input_measurements(kind, msg)
+        if meas is None:
+            meas = conversions.input_measurements(kind, msg)
         used, reasons = False, []
         for m in meas:
             step = pl.measurement(m, arrival_ns)
@@ -553,7 +555,8 @@ class Replayer:
             self.blackbox.add(topic, msgtype, frame_stamp, raw)
         self._order(tc, topic, stamp)
         tc.messages += 1
-        self._feed(INPUT_KINDS[topic], bagmsg.build(msgtype, fields), tc, frame_stamp)
+        kind = INPUT_KINDS[topic]
+        self._feed(kind, None, tc, frame_stamp, conversions.plain_measurements(kind, fields))
 
     def _pass_through(self, m):
         tc = self.counts[m.topic]
