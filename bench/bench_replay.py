@@ -9,11 +9,13 @@ level and stop on change, diagnostics, report plots, summary), timed end to end.
 
 Its parts are timed by wrapping the functions that do them (wrapper overhead < 1 us per call).
 From ``WRITER_PROCESS_MIN_MESSAGES`` messages (the default bag has more) the replay writes the
-output bag and draws ``HELPER_FIGURES`` in a helper process, which wrappers here cannot see: the
-replay's process then shows what it spends queueing records for the helper (pickling, the pipe)
-and waiting for it at the end, and the helper's own figures (its CPU seconds, the wall seconds
-of its writes, its close and its figures; ``ReplayResult.helper``) are listed apart, beside the
-replay's time, not inside it. The CPU ratio counts the CPU seconds of both processes.
+output bag and draws the report in a helper process (half of the figures in a child it forks),
+which wrappers here cannot see: the replay's process then shows what it spends queueing records
+for the helper (pickling, the pipe) and waiting for it at the end, and the helper's own figures
+(its CPU seconds, the wall seconds of its writes, its close and its report; ``ReplayResult.helper``)
+are listed apart, beside the replay's time, not inside it. The CPU ratio counts the CPU seconds
+of the replay's process and the helper's (not the figure child's: it only runs while the replay's
+process waits).
 ``--writer-process no`` replays with the in-process writer instead, for comparison.
 
 A second, untimed replay of the same bag checks that summary.json and every output-bag message
@@ -177,8 +179,8 @@ def main(argv=None) -> int:
         keys = ['monitor: estimator + risk', 'outputs: state, level/stop, diagnostics', 'output bag: serialise']
         if helper:
             keys += ['output bag: queue for the helper (+ pickle, pipe)', '  of which pickle + pipe (blocks when full)',
-                     'report plots', 'waiting for the helper at the end']
-            tm.t['waiting for the helper at the end'] = helper['wait_s']
+                     'waiting for the helper at the end (its report)']
+            tm.t['waiting for the helper at the end (its report)'] = helper['wait_s']
         else:
             keys += ['output bag: write (inputs + outputs)', 'report plots']
         keys.append('summary')
@@ -187,7 +189,7 @@ def main(argv=None) -> int:
             t = tm.t.get(key, 0.0)
             if not key.startswith(' '):
                 accounted += t
-            label = key + (' (its share)' if helper and key == 'report plots' else '')
+            label = key
             per_imu = key.startswith(('monitor', 'outputs', 'output bag', '  of'))
             per = f'{t / n_imu * 1e6:7.1f} us per IMU message' if per_imu else ''
             print(f'  {label:<52} {t:7.2f} s  {100 * t / t_replay:5.1f} %  {per}')
@@ -199,7 +201,8 @@ def main(argv=None) -> int:
                   f'{cpu_helper:.2f} CPU s, {helper["records"]:,} records')
             for label, t in (('output bag: write (inputs + outputs)', helper['write_s']),
                              ('output bag: close', helper['close_s']),
-                             (f'report plots ({", ".join(helper["report"])})', helper['report_s'])):
+                             (f'report plots ({len(helper["report"])} figures, '
+                              f'{len(helper["report_forked"])} of them in a forked child)', helper['report_s'])):
                 per = f'{t / n_imu * 1e6:7.1f} us per IMU message' if label.startswith('output bag: write') else ''
                 print(f'  {label:<52} {t:7.2f} s  {100 * t / t_replay:5.1f} %  {per}')
         mon = tm.t['monitor: estimator + risk']

@@ -13,6 +13,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from rollover_monitor import topics
+from rollover_monitor.plots import report_files
 from rollover_monitor.recordings import bagmsg, output_process, synthetic
 from rollover_monitor.recordings import replay as replay_mod
 from rollover_monitor.recordings.bag import BagWriter
@@ -71,7 +72,8 @@ def test_helper_process_writes_the_same_bytes(bag, module_tractor, tmp_path, mon
     b = replay(bag, tmp_path / 'helper', writer_process=True, **kw)
     assert no_helper_left()
     assert a.helper is None
-    assert b.helper['start_method'] == method and b.helper['report'] == list(replay_mod.HELPER_FIGURES)
+    assert b.helper['start_method'] == method and b.helper['report'] == list(report_files.FIGURE_NAMES)
+    assert b.helper['report_forked'] == list(output_process.FORKED_FIGURES)
     conns_a, msgs_a = read_all(tmp_path / 'here' / 'output_bag')
     conns_b, msgs_b = read_all(tmp_path / 'helper' / 'output_bag')
     assert conns_a == conns_b and msgs_a == msgs_b
@@ -83,6 +85,24 @@ def test_helper_process_writes_the_same_bytes(bag, module_tractor, tmp_path, mon
     assert {'summary.json', 'summary.txt', 'report/overview.png', 'report/levels.png'} <= set(fa)
     different = [name for name in fa if fa[name] != fb[name]]
     assert different == []                  # output bag, black boxes, every PNG, summary.json and .txt
+
+
+def test_the_replay_process_does_not_load_matplotlib_when_the_helper_draws(bag, tmp_path):
+    """The helper imports matplotlib and draws; the replay's own process only waits for it."""
+    import subprocess
+    import sys
+    code = ('import sys\n'
+            'from rollover_monitor.paths import default_tractor_file\n'
+            'from rollover_monitor.tractor import load_tractor\n'
+            'from rollover_monitor.recordings.replay import replay\n'
+            f'r = replay({str(bag)!r}, {str(tmp_path / "out")!r}, tractor=load_tractor(default_tractor_file()), '
+            'writer_process=True)\n'
+            'print(len(r.helper["report"]), "matplotlib" in sys.modules)\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=300,
+                         cwd=Path(__file__).resolve().parent.parent)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ['6', 'False']
+    assert len(list((tmp_path / 'out' / 'report').glob('*.png'))) == 6
 
 
 def test_automatic_choice_by_message_count(bag, module_tractor, tmp_path, monkeypatch):
@@ -143,6 +163,33 @@ def test_killed_helper_is_raised(bag, module_tractor, tmp_path, monkeypatch):
     assert no_helper_left()
 
 
+@pytest.mark.parametrize('how', ['raises', 'killed'])
+def test_a_failed_figure_process_is_named(bag, module_tractor, tmp_path, monkeypatch, how):
+    """The helper draws FORKED_FIGURES in a forked child: its failure is raised, named, and the
+    child is reaped."""
+    from rollover_monitor.plots import recording
+    parent, real = os.getpid(), recording.plot_report
+
+    def broken(**kw):
+        if os.getpid() != parent and kw.get('names') == list(output_process.FORKED_FIGURES):
+            if how == 'killed':
+                os.kill(os.getpid(), signal.SIGKILL)
+            raise ValueError('a broken figure')
+        return real(**kw)
+    monkeypatch.setattr(recording, 'plot_report', broken)
+    monkeypatch.setattr(output_process, 'start_method', lambda: 'fork')     # the helper inherits the patch
+    with pytest.raises(OutputProcessError) as info:
+        replay(bag, tmp_path / 'out', tractor=module_tractor, writer_process=True)
+    text = str(info.value)
+    assert 'while drawing the report' in text and 'the process drawing overview.png, levels.png' in text
+    if how == 'killed':
+        assert 'was killed by signal 9' in text
+    else:
+        assert 'exited with code 1: ValueError: a broken figure' in text
+    assert not (tmp_path / 'out' / 'summary.json').exists()
+    assert no_helper_left()
+
+
 def test_bag_directory_removed_before_the_helper_closes_it(bag, module_tractor, tmp_path, monkeypatch):
     _in_helper_after(1, lambda w: shutil.rmtree(w.path), monkeypatch, 'close')
     with pytest.raises(OutputProcessError) as info:
@@ -200,3 +247,4 @@ def test_report_figures_drawn_apart_are_the_figures_drawn_together(tmp_path):
     with pytest.raises(ValueError, match='unknown report figures'):
         recording.plot_report(replay_mod.Series(), tmp_path, None, 0.0, names=['nope.png'])
     assert [p.name for p in recording.report_paths(tmp_path)] == list(recording.FIGURES)
+    assert list(report_files.FIGURE_NAMES) == list(recording.FIGURES)      # named without matplotlib

@@ -23,6 +23,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
+from rollover_monitor.plots.report_files import report_paths  # noqa: E402
+
 MAX_POINTS = 4000      # 2000 buckets: more than the ~1200 pixel columns of an 11-12 inch axis at DPI
 TTR_AXIS_MAX_S = 6.0
 LEVEL_NAMES = ('OK', 'CAUTION', 'WARNING', 'DANGER', 'SENSOR FAULT')
@@ -247,9 +249,6 @@ FIGURES = {
 }
 
 
-def report_paths(report_dir, names=None) -> list:
-    """The paths :func:`plot_report` writes for `names` (default: every figure), in report order."""
-    return [Path(report_dir) / n for n in FIGURES if names is None or n in names]
 
 
 def plot_report(series, report_dir, thresholds, rops_rating, t0_ns=None, title='', can=None, accel=None,

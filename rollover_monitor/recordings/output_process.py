@@ -1,4 +1,4 @@
-"""The replay's output side in a helper process: the output bag and part of the report plots.
+"""The replay's output side in a helper process: the output bag and the report plots.
 
 :class:`OutputProcess` has :class:`~rollover_monitor.recordings.bag.BagWriter`'s ``write`` /
 ``close``; the replay calls it exactly where it would call a ``BagWriter``. Each write becomes a
@@ -17,19 +17,22 @@ a full disk, the directory removed) or the helper dying; that is reported as
 :class:`OutputProcessError` (a ``BagWriteError``) naming the cause, at the next chunk sent or at the
 end, and the helper is always joined or terminated.
 
-:meth:`OutputProcess.send_report` hands the helper the report figures it is to draw after
-closing the bag (``plot_report(..., names=...)``, the series as plain arrays); the replay's
-process draws the other figures meanwhile, then :meth:`OutputProcess.finish` waits for the
-helper's answer and joins it.
+:meth:`OutputProcess.send_report` hands the helper the report to draw after closing the bag
+(``plot_report``'s keywords, the series as plain arrays), then :meth:`OutputProcess.finish` waits
+for the helper's answer and joins it. The helper imports matplotlib in a thread of its own while
+it writes (``_Preload``: about half a second that is then off every path), and draws
+``FORKED_FIGURES`` in a forked child while it draws the others: the replay's process only waits
+for the two, never loads matplotlib, and the figures are the same files. A child that fails or is
+killed is named in the ``OutputProcessError``.
 
 Start method (:func:`start_method`): ``fork`` (about 10 ms; the helper inherits the imported
-modules, matplotlib included) when the process runs no other Python thread and has not imported
-rclpy (whose DDS threads are native, invisible to ``threading``: a forked child of a process with
-running threads can inherit a lock held by one of them); otherwise ``forkserver`` (a clean
-process forked from a server without those threads; a slower first start, and the helper
-imports what it needs itself, about 0.5 s in which the replay may fill the pipe and wait). As for
-any program using ``forkserver`` or ``spawn``, a script that replays from a process with threads
-needs the ``if __name__ == '__main__':`` guard (the helper imports the main module).
+modules) when the process runs no other Python thread and has not imported rclpy (whose DDS
+threads are native, invisible to ``threading``: a forked child of a process with running threads
+can inherit a lock held by one of them); otherwise ``forkserver`` (a clean process forked from a
+server without those threads; a slower first start, and the helper imports what it needs itself,
+about 0.5 s in which the replay may fill the pipe and wait). As for any program using
+``forkserver`` or ``spawn``, a script that replays from a process with threads needs the
+``if __name__ == '__main__':`` guard (the helper imports the main module).
 
 The replay's process blocks on the helper only when the pipe is full (its buffer is raised to
 ``PIPE_BYTES``, about three chunks) and at the end.
@@ -37,6 +40,7 @@ The replay's process blocks on the helper only when the pipe is full (its buffer
 from __future__ import annotations
 
 import multiprocessing
+import os
 import pickle
 import signal
 import sys
@@ -51,6 +55,9 @@ from rollover_monitor.recordings.errors import BagWriteError
 CHUNK_RECORDS = 1024          # ~0.35 MB of IMU records: per-record pipe cost about 1 us
 PIPE_BYTES = 1 << 20          # Linux pipe buffer asked for (the unprivileged maximum by default)
 JOIN_TIMEOUT_S = 10.0
+#: the report figures the helper draws in a forked child while it draws the others (about half
+#: of the drawing time each, ``bench/bench_replay.py``)
+FORKED_FIGURES = ('overview.png', 'levels.png')
 _CLOSE = 'close'
 _FINISH = 'finish'
 
@@ -84,10 +91,6 @@ class OutputProcess:
         self.path = Path(path)
         self.storage = storage
         self.method = method or start_method()
-        if self.method == 'fork':
-            # imported here so that the forked helper has matplotlib already (the replay's process
-            # imports it for its own figures anyway)
-            import rollover_monitor.plots.recording  # noqa: F401
         ctx = multiprocessing.get_context(self.method)
         data_r, data_w = ctx.Pipe(duplex=False)
         result_r, result_w = ctx.Pipe(duplex=False)
@@ -220,6 +223,70 @@ def _fields(obj):
     return list(vars(obj))
 
 
+class _Preload(threading.Thread):
+    """Imports the report's plotting (matplotlib, about half a second) in the helper while it
+    writes, so that neither the end of the replay nor the replay's process pays for it. A failed
+    import is raised where the report is drawn."""
+
+    def __init__(self):
+        super().__init__(name='replay-output-preload', daemon=True)
+        self.error: BaseException | None = None
+
+    def run(self):
+        try:
+            import rollover_monitor.plots.recording  # noqa: F401
+        except BaseException as exc:  # noqa: BLE001 - raised when the report is drawn
+            self.error = exc
+
+    def join(self, timeout=None):
+        if self.ident is not None:
+            super().join(timeout)
+        if self.error is not None:
+            raise self.error
+
+
+def _draw(report) -> tuple:
+    """Draw the report's figures: ``FORKED_FIGURES`` in a forked child, the others here at the
+    same time (two cores: the replay's process only waits now). Returns (every figure drawn,
+    those the child drew). Where there is no fork, all are drawn here."""
+    from rollover_monitor.plots.recording import plot_report
+    from rollover_monitor.plots.report_files import FIGURE_NAMES
+    names = [n for n in FIGURE_NAMES if report.get('names') is None or n in report['names']]
+    forked = [n for n in names if n in FORKED_FIGURES]
+    here = [n for n in names if n not in forked]
+    if not (forked and here and hasattr(os, 'fork')):
+        plot_report(**dict(report, names=names))
+        return names, []
+    # no other thread runs here now (the preload is joined), so the child is a clean copy
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:                                   # the child: its figures, then out (no cleanup)
+        code = 0
+        try:
+            os.close(r)
+            plot_report(**dict(report, names=forked))
+        except BaseException as exc:  # noqa: BLE001 - the text goes to the helper
+            code = 1
+            try:
+                os.write(w, f'{type(exc).__name__}: {exc}'.encode()[:4000])
+            except OSError:
+                pass
+        finally:
+            os._exit(code)
+    os.close(w)
+    try:
+        plot_report(**dict(report, names=here))
+    finally:
+        with os.fdopen(r, 'rb') as fh:
+            text = fh.read().decode(errors='replace')
+        _pid, status = os.waitpid(pid, 0)
+    if status != 0:
+        how = (f'was killed by signal {os.WTERMSIG(status)}' if os.WIFSIGNALED(status)
+               else f'exited with code {os.WEXITSTATUS(status)}')
+        raise RuntimeError(f'the process drawing {", ".join(forked)} {how}' + (f': {text}' if text else ''))
+    return names, forked
+
+
 def _helper(data, result, ours, path, storage):
     """The helper process: the BagWriter, then its report figures; one answer at the end (or at the
     first failure, after which it reads and drops what comes until the pipe closes)."""
@@ -230,8 +297,10 @@ def _helper(data, result, ours, path, storage):
     stats = {'records': 0, 'write_s': 0.0, 'close_s': 0.0, 'report_s': 0.0, 'report': []}
     phase = 'creating the bag'
     n = 0
+    preload = _Preload()
     try:
         writer = BagWriter(path, storage)
+        preload.start()
         write, connect = writer.write, writer.connect
         loads = pickle.loads
         recv = data.recv_bytes
@@ -260,10 +329,10 @@ def _helper(data, result, ours, path, storage):
         if report:
             phase = 'drawing the report'
             t0 = perf()
-            from rollover_monitor.plots.recording import plot_report
+            preload.join()
             report['series'] = SimpleNamespace(**report['series'])
             report['thresholds'] = SimpleNamespace(**report['thresholds'])
-            stats['report'] = [p.name for p in plot_report(**report)]
+            stats['report'], stats['report_forked'] = _draw(report)
             stats['report_s'] = perf() - t0
         stats['cpu_s'] = time.process_time()
         result.send(('ok', stats))

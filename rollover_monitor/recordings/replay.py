@@ -35,9 +35,11 @@ a second core. The replay makes the same write
 calls either way (``self.writer.write``: a ``BagWriter`` in this process, or an
 ``OutputProcess`` that sends them in chunks to the helper's ``BagWriter``, which makes them in
 the same order), so the output bag is byte-identical. After closing the bag the helper draws
-``HELPER_FIGURES`` while this process draws the rest of the report (the same PNGs). The
-monitor, the series, the black box and the summary stay in this process. Below the threshold
-(the test suite's small bags) a process would cost more than it saves.
+the report (the same PNGs): it imports matplotlib while the replay runs and draws half of the
+figures in a forked child (``output_process.FORKED_FIGURES``), so this process never loads
+matplotlib and only waits at the end. The monitor, the series, the black box and the summary
+stay in this process. Below the threshold (the test suite's small bags) a process would cost
+more than it saves.
 
 What a failure of the helper means: a message whose bag time no bag can store (a corrupt CAN-log
 stamp) is refused in this process, before it is queued, by the check ``BagWriter.write`` makes
@@ -64,6 +66,7 @@ from pathlib import Path
 from rollover_monitor import conversions, topics
 from rollover_monitor.monitor import Monitor
 from rollover_monitor.pipeline import Pipeline
+from rollover_monitor.plots.report_files import report_paths
 from rollover_monitor.recordings import bagmsg
 from rollover_monitor.recordings.bag import BagReader, BagWriter, remove_bag
 from rollover_monitor.recordings.blackbox import BlackBox
@@ -85,9 +88,6 @@ _PROGRESS_EVERY = 500
 #: from this many messages in the bag (its index), the output side runs in a helper process
 #: (``writer_process=None``); below it, starting a process costs more than it saves
 WRITER_PROCESS_MIN_MESSAGES = 20_000
-#: the report figures the helper process draws (about half of the drawing time); the rest
-#: are drawn here at the same time
-HELPER_FIGURES = ('overview.png', 'margins.png')
 
 
 @dataclass
@@ -388,7 +388,6 @@ class Replayer:
         self.writer.close()          # with the helper: the rest is sent, the helper closes the bag meanwhile
         bb_paths = self.blackbox.flush() if self.blackbox else []
 
-        from rollover_monitor.plots.recording import FIGURES, plot_report, report_paths
         report = dict(series=self.series, report_dir=out_dir / 'report', thresholds=self.settings.thresholds,
                       rops_rating=self.monitor.risk.rating, t0_ns=self.first_key,
                       title=f'{self.names.get("bag", Path(bag_path).name)}: {self.tractor.name}',
@@ -396,13 +395,14 @@ class Replayer:
                       accel=(self.series.acc_t_ns, self.series.acc_roll_deg))
         helper = None
         if isinstance(self.writer, OutputProcess):
-            # The helper draws HELPER_FIGURES after closing the bag while this process draws the
-            # rest; then it is waited for (its failure raises OutputProcessError here).
-            self.writer.send_report(dict(report, names=HELPER_FIGURES))
-            plot_report(**report, names=[n for n in FIGURES if n not in HELPER_FIGURES])
+            # The helper draws the report after closing the bag (matplotlib imported there
+            # meanwhile, half of the figures in a forked child); its failure raises
+            # OutputProcessError here.
+            self.writer.send_report(report)
             helper = self.writer.finish()
             pngs = report_paths(report['report_dir'])
         else:
+            from rollover_monitor.plots.recording import plot_report
             pngs = plot_report(**report)
         summary = build_summary(self, reader, bag_path, can_name, decoder, error, out_dir, bb_paths, pngs)
         text = write_summary(summary, out_dir)
