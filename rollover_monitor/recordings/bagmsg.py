@@ -309,6 +309,20 @@ def imu_sample_of_cdr(raw):
     are not the plain little-endian layout of exactly one message (a big-endian bag, an empty or
     unterminated frame_id, a size that does not match), and then rosbags' deserialiser reads it
     (and refuses what is corrupt)."""
+    fields = imu_fields_of_cdr(raw)
+    return None if fields is None else imu_sample_of_fields(fields)
+
+
+def imu_sample_of_fields(fields):
+    """``(ImuSample, frame_id)`` of ``imu_fields_of_cdr``'s plain values."""
+    stamp, gyro, accel, gyro_cov, accel_cov, frame_id = fields
+    return ImuSample(stamp, gyro, accel, covariance_of_bytes(gyro_cov), covariance_of_bytes(accel_cov)), frame_id
+
+
+def imu_fields_of_cdr(raw):
+    """The plain values ``imu_sample_of_cdr`` reads (stamp ns, gyro and accel as lists of three
+    floats, the 72 bytes of each covariance, frame_id), or None: cheap to send to another
+    process."""
     n = len(raw)
     if not _LITTLE or n < 16 + _IMU_BODY or raw[0] != 0 or raw[1] != 1:
         return None
@@ -326,7 +340,5 @@ def imu_sample_of_cdr(raw):
     raw = bytes(raw)
     g = body + 104                    # angular velocity; its covariance at + 24
     a = body + 200                    # linear acceleration; its covariance at + 24
-    sample = ImuSample(sec * 1_000_000_000 + nanosec, list(_VEC3.unpack_from(raw, g)),
-                       list(_VEC3.unpack_from(raw, a)), covariance_of_bytes(raw[g + 24:g + 96]),
-                       covariance_of_bytes(raw[a + 24:a + 96]))
-    return sample, frame_id
+    return (sec * 1_000_000_000 + nanosec, list(_VEC3.unpack_from(raw, g)), list(_VEC3.unpack_from(raw, a)),
+            raw[g + 24:g + 96], raw[a + 24:a + 96], frame_id)

@@ -69,6 +69,7 @@ from rollover_monitor.pipeline import Pipeline
 from rollover_monitor.plots.report_files import report_paths
 from rollover_monitor.recordings import bagmsg
 from rollover_monitor.recordings.bag import BagReader, BagWriter, remove_bag
+from rollover_monitor.recordings.bag_events import KEY_WINDOW_S, bag_events  # noqa: F401 - KEY_WINDOW_S: documented here
 from rollover_monitor.recordings.blackbox import BlackBox
 from rollover_monitor.recordings.errors import DamagedRecordingError, MissingTopicError, RecordingError, TopicTypeError
 from rollover_monitor.recordings.output_process import OutputProcess, OutputProcessError
@@ -77,10 +78,6 @@ from rollover_monitor.recordings.summary import build_summary, write_summary
 from rollover_monitor.settings import build_settings, defaults
 
 MAX_TICK_GAP_S = 10.0
-#: an input whose header stamp is further than this from its bag receive time is rejected
-#: (``stamp_far_from_receive_time``) and ordered by its receive time: one message stamped years
-#: ahead must not drag the tick grid or the filter there
-KEY_WINDOW_S = 5.0
 MAX_EXAMPLES = 5
 INPUT_KINDS = conversions.TOPIC_KINDS       # the node's: imu, slope, wheel_speed, ground_speed
 RECORDED_PREFIX = '/recorded'
@@ -221,35 +218,6 @@ class Replayer:
                 (out_dir / name).unlink()
 
     # ------------------------------------------------------------ streams
-    def _bag_events(self, reader: BagReader, can_log: bool):
-        """(key, 0, seq, kind, BagMessage) in bag order; kind None = pass through, 'bad_stamp' =
-        an input whose header stamp is unusable (item: (kind, problem, BagMessage))."""
-        seq = 0
-        window = int(KEY_WINDOW_S * 1e9)
-        for m in reader.messages():
-            kind = INPUT_KINDS.get(m.topic)
-            if kind is not None and can_log and kind != 'imu':
-                kind = None
-            # Merged and clocked on the receive time: what the live node's clock said when the
-            # message arrived (header stamps go to the filter). Unusable stamps are refused here.
-            seq += 1
-            if kind is not None:
-                parts = bagmsg.header_stamp_parts(m.raw)
-                if parts is not None:
-                    problem = conversions.stamp_problem(*parts)
-                    if problem:
-                        yield (m.log_ns, 0, seq, 'bad_stamp', (kind, problem, m))
-                        continue
-                    s = parts[0] * 1_000_000_000 + parts[1]
-                    if abs(s - m.log_ns) > window:
-                        self.stamps_far += 1
-                        if len(self.stamps_far_examples) < MAX_EXAMPLES:
-                            self.stamps_far_examples.append({'topic': m.topic, 'stamp_ns': s, 'receive_ns': m.log_ns,
-                                                             'offset_s': (s - m.log_ns) * 1e-9})
-                        yield (m.log_ns, 0, seq, 'bad_stamp', (kind, 'stamp_far_from_receive_time', m))
-                        continue
-            yield (m.log_ns, 0, seq, kind, m)
-
     def _can_events(self, frames, decoder):
         seq = 0
         it = iter(frames)
@@ -269,7 +237,7 @@ class Replayer:
                 continue
             for topic, msgtype, st, flds in conversions.can_value_messages(values, self.settings.base_frame):
                 seq += 1
-                yield (st, 1, seq, 'can', (topic, msgtype, st, flds, stamp))
+                yield (st, 1, seq, 'can', (topic, msgtype, st, flds, stamp), None)
 
     # ------------------------------------------------------------ main
     def run(self, bag_path, out_dir, can_frames=None, can_name=None) -> ReplayResult:
@@ -321,7 +289,7 @@ class Replayer:
             self.blackbox = BlackBox(float(self.values.get('blackbox.pre_s', 10.0)),
                                      float(self.values.get('blackbox.post_s', 5.0)), out_dir / 'blackbox',
                                      storage=self.storage)
-        streams = [self._bag_events(reader, can_log)]
+        streams = [bag_events(reader.messages(), can_log)]
         if can_log:
             streams.append(self._can_events(can_frames, decoder))
             for t in (topics.CAN_SLOPE, topics.CAN_WHEEL_SPEED, topics.CAN_GROUND_SPEED):
@@ -347,16 +315,16 @@ class Replayer:
         pending = 0
         try:
             merged = heapq.merge(*streams) if len(streams) > 1 else streams[0]
-            for key, _src, _seq, kind, item in merged:
+            for key, _src, _seq, kind, item, extra in merged:
                 self._advance(key)
                 if kind == 'can':
                     self._can_input(*item)
                 elif kind == 'bad_stamp':
-                    self._bad_stamp_input(*item)
+                    self._bad_stamp_input(item, *extra)
                 elif kind is None:
                     self._pass_through(item)
                 else:
-                    self._bag_input(kind, key, item, reader)
+                    self._bag_input(kind, key, item, extra, reader)
                 self.messages += 1
                 if bar is not None:
                     pending += 1
@@ -517,7 +485,7 @@ class Replayer:
         except (TypeError, ValueError, IndexError):
             pass
 
-    def _bag_input(self, kind, key, m, reader):
+    def _bag_input(self, kind, key, m, imu_fields, reader):
         tc = self.counts[m.topic]
         self.writer.write(m.topic, m.msgtype, m.log_ns, m.raw, m.info)
         if self.blackbox is not None:
@@ -525,12 +493,11 @@ class Replayer:
         stamp = bagmsg.header_stamp_ns(m.raw)
         self._order(tc, m.topic, key if stamp is None else stamp)
         tc.messages += 1
-        if kind == 'imu':
-            # the plain layout read straight from the bytes (equal to rosbags' message; tested)
-            read = bagmsg.imu_sample_of_cdr(m.raw)
-            if read is not None:
-                self._feed_imu(read[0], read[1], tc, key)
-                return
+        if imu_fields is not None:
+            # an IMU message in the plain layout, read from its bytes (equal to rosbags' message; tested)
+            sample, frame_id = bagmsg.imu_sample_of_fields(imu_fields)
+            self._feed_imu(sample, frame_id, tc, key)
+            return
         try:
             msg = reader.deserialize(m.raw, m.msgtype)
         except Exception:  # noqa: BLE001 - corrupt CDR
@@ -538,8 +505,12 @@ class Replayer:
             return
         self._feed(kind, msg, tc, key)
 
-    def _bad_stamp_input(self, kind, problem, m):
+    def _bad_stamp_input(self, m, kind, problem, far_example):
         """An input with an unusable header stamp: kept in the output bag, counted, not fed."""
+        if far_example is not None:
+            self.stamps_far += 1
+            if len(self.stamps_far_examples) < MAX_EXAMPLES:
+                self.stamps_far_examples.append(far_example)
         tc = self.counts[m.topic]
         self.writer.write(m.topic, m.msgtype, m.log_ns, m.raw, m.info)
         if self.blackbox is not None:
@@ -576,7 +547,7 @@ def replay(bag_path, out_dir, *, tractor, values=None, remap=None, can_frames=No
     `values`: flat parameter values (``settings.load_params_file`` / ``defaults()``); `remap`:
     {recorded topic: monitor topic}; `names`: labels for the summary (``{'bag': ..., 'params': ...,
     'tractor': ...}``), so that the summary does not depend on absolute paths. `writer_process`:
-    write the output bag (and draw part of the report) in a helper process; None = from
+    write the output bag (and draw the report) in a helper process; None = from
     ``WRITER_PROCESS_MIN_MESSAGES`` messages in the bag. The outputs are the same either way.
     """
     r = Replayer(tractor, values, remap, storage, blackbox, dbc_path, progress, names, writer_process)

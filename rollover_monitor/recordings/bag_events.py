@@ -1,0 +1,53 @@
+"""A bag's messages as the replay's input events, in bag order.
+
+An event is ``(key, 0, seq, kind, message, extra)``, ordered by ``(key, 0, seq)`` (a CAN log's
+events have 1 in the second place, so a bag message goes first at equal keys):
+
+* ``key``: the bag receive time (ns): the replay merges and clocks on it, as the live node's
+  clock said when the message arrived (header stamps go to the filter);
+* ``kind``: the monitor input kind (``conversions.TOPIC_KINDS``), None for a topic passed
+  through, or ``'bad_stamp'`` for an input whose header stamp is unusable;
+* ``message``: the ``BagMessage``;
+* ``extra``: for an IMU message in the plain layout, its fields read from the bytes
+  (``bagmsg.imu_fields_of_cdr``); for ``'bad_stamp'``, ``(input kind, problem, example)`` with
+  the example of a stamp far from the receive time (else None); otherwise None.
+"""
+from __future__ import annotations
+
+from rollover_monitor import conversions
+from rollover_monitor.recordings import bagmsg
+
+#: an input whose header stamp is further than this from its bag receive time is rejected
+#: (``stamp_far_from_receive_time``) and ordered by its receive time: one message stamped years
+#: ahead must not drag the tick grid or the filter there
+KEY_WINDOW_S = 5.0
+FAR = 'stamp_far_from_receive_time'
+
+
+def bag_events(messages, can_log: bool):
+    """The events of `messages` (``BagReader.messages()``); `can_log`: a CAN log is the CAN source,
+    so the bag's CAN topics are passed through."""
+    kinds = conversions.TOPIC_KINDS
+    window = int(KEY_WINDOW_S * 1e9)
+    imu_fields = bagmsg.imu_fields_of_cdr
+    seq = 0
+    for m in messages:
+        kind = kinds.get(m.topic)
+        if kind is not None and can_log and kind != 'imu':
+            kind = None
+        seq += 1
+        if kind is None:
+            yield (m.log_ns, 0, seq, None, m, None)
+            continue
+        parts = bagmsg.header_stamp_parts(m.raw)
+        if parts is not None:
+            problem = conversions.stamp_problem(*parts)
+            if problem:
+                yield (m.log_ns, 0, seq, 'bad_stamp', m, (kind, problem, None))
+                continue
+            s = parts[0] * 1_000_000_000 + parts[1]
+            if abs(s - m.log_ns) > window:
+                example = {'topic': m.topic, 'stamp_ns': s, 'receive_ns': m.log_ns, 'offset_s': (s - m.log_ns) * 1e-9}
+                yield (m.log_ns, 0, seq, 'bad_stamp', m, (kind, FAR, example))
+                continue
+        yield (m.log_ns, 0, seq, kind, m, imu_fields(m.raw) if kind == 'imu' else None)
