@@ -1,13 +1,19 @@
 """Benchmark: replay throughput (messages/s) next to the raw rosbags read + deserialise rate of the
 same bag (the ceiling of any offline replay), and where the replay's time goes.
 
+The ratio is measured in ``--rounds`` rounds (default 3), each the ceiling then the replay, one
+after the other: this VM's speed changes by up to a factor of two within minutes, so every
+round's ratio is printed and the median is the figure. The breakdown comes from one more replay
+with every part wrapped in a timer (the wrappers add about a microsecond per call, so that
+replay is a little slower than the plain rounds).
+
 The bag (written once into a temporary directory) is a long synthetic drive on a side slope:
 ``--seconds`` x 200 Hz IMU (default 250 s = 50,000 IMU messages) + 10 Hz CAN slope + 20 Hz wheel
 speed. The ceiling is ``AnyReader.messages()`` + ``deserialize()`` over every message. The replay
 is ``rollover_monitor.recordings.replay.replay`` with its defaults (the state at output_rate_hz,
 level and stop on change, diagnostics, report plots, summary), timed end to end.
 
-Its parts are timed by wrapping the functions that do them (wrapper overhead < 1 us per call).
+Its parts are timed by wrapping the functions that do them.
 From ``WRITER_PROCESS_MIN_MESSAGES`` messages (the default bag has more) the replay writes the
 output bag and draws the report in a helper process (half of the figures in a child it forks),
 which wrappers here cannot see: the replay's process then shows what it spends queueing records
@@ -18,8 +24,8 @@ of the replay's process and the helper's (not the figure child's: it only runs w
 process waits).
 ``--writer-process no`` replays with the in-process writer instead, for comparison.
 
-A second, untimed replay of the same bag checks that summary.json and every output-bag message
-are byte-identical. Acceptance: ratio >= 0.25 (goal 0.5).
+The first two rounds' replays are checked to give a byte-identical summary.json and identical
+output-bag messages. Acceptance: ratio >= 0.25 (goal 0.5).
 
     .venv/bin/python bench/bench_replay.py [--seconds 250] [--storage mcap|sqlite3] [--writer-process auto|yes|no]
 """
@@ -44,7 +50,6 @@ from rosbags.highlevel import AnyReader  # noqa: E402
 
 from rollover_monitor.monitor import Monitor  # noqa: E402
 from rollover_monitor.paths import default_tractor_file  # noqa: E402
-import rollover_monitor.plots.recording as plots  # noqa: E402
 from rollover_monitor.recordings import bagmsg, synthetic  # noqa: E402
 from rollover_monitor.recordings import replay as replay_mod  # noqa: E402
 from rollover_monitor.recordings.bag import BagWriter  # noqa: E402
@@ -112,6 +117,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--seconds', type=float, default=250.0, help='recording length (200 Hz IMU), default 250 s')
     ap.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
+    ap.add_argument('--rounds', type=int, default=3, help='alternated rounds of ceiling + replay (median), default 3')
     ap.add_argument('--writer-process', choices=('auto', 'yes', 'no'), default='auto',
                     help='output bag in a helper process: auto (the replay\'s default), yes, no')
     args = ap.parse_args(argv)
@@ -128,10 +134,43 @@ def main(argv=None) -> int:
         print(f'bag: {n_msgs:,} messages ({n_imu:,} IMU at 200 Hz, {args.seconds:g} s), {args.storage}, '
               f'{size / 1e6:.1f} MB (written in {t_write:.1f} s)')
 
-        n_ceil, t_ceil, cpu_ceil = ceiling(bag)
-        rate_ceil = n_ceil / t_ceil
-        print(f'ceiling: rosbags read + deserialise      {rate_ceil:10,.0f} msg/s  ({t_ceil:.2f} s; '
-              f'{n_ceil / cpu_ceil:,.0f} msg per CPU second)')
+        rounds = []
+        for k in range(max(args.rounds, 2)):
+            n_ceil, t_ceil, cpu_ceil = ceiling(bag)
+            t0, c0 = time.perf_counter(), time.process_time()
+            res = replay_mod.replay(bag, Path(tmp) / f'round{k}', tractor=tractor, writer_process=writer_process)
+            t_replay, cpu_replay = time.perf_counter() - t0, time.process_time() - c0
+            cpu_all = cpu_replay + (res.helper['cpu_s'] if res.helper else 0.0)
+            rounds.append(dict(rate_ceil=n_ceil / t_ceil, cpu_rate_ceil=n_ceil / cpu_ceil, t_replay=t_replay,
+                               rate=res.messages / t_replay, cpu_rate=res.messages / cpu_all,
+                               ratio=(res.messages / t_replay) / (n_ceil / t_ceil),
+                               cpu_ratio=(res.messages / cpu_all) / (n_ceil / cpu_ceil), res=res,
+                               cpu_replay=cpu_replay))
+            r = rounds[-1]
+            print(f'round {k + 1}: ceiling {r["rate_ceil"]:9,.0f} msg/s ({t_ceil:.2f} s), replay {r["rate"]:7,.0f} msg/s '
+                  f'({t_replay:.2f} s): ratio {r["ratio"]:.3f} (CPU {r["cpu_ratio"]:.3f}), load {os.getloadavg()[0]:.1f}')
+        med = sorted(rounds, key=lambda r: r['ratio'])[len(rounds) // 2]
+        res, helper = med['res'], med['res'].helper
+        print(f'ceiling: rosbags read + deserialise      {med["rate_ceil"]:10,.0f} msg/s  '
+              f'({med["cpu_rate_ceil"]:,.0f} msg per CPU second)   [the median round]')
+        print(f'replay: monitor + all outputs + report   {med["rate"]:10,.0f} msg/s  ({med["t_replay"]:.2f} s, '
+              f'{sum(res.summary["outputs"].values()):,} output messages)')
+        ratio = med['ratio']
+        each = ', '.join(f'{r["ratio"]:.3f}' for r in rounds)
+        print(f'ratio replay / ceiling, median of {len(rounds)} rounds: {ratio:.3f}   '
+              f'({"meets" if ratio >= 0.25 else "MISSES"} the 0.25 floor; goal 0.5 {"met" if ratio >= 0.5 else "not met"}; '
+              f'rounds {each})')
+        both = f'; replay {med["cpu_replay"]:.2f} s + helper {helper["cpu_s"]:.2f} s' if helper else ''
+        print(f'ratio in CPU time (each run\'s own process CPU seconds, not its share of a busy machine; '
+              f'the replay\'s helper included): {med["cpu_ratio"]:.3f}   (replay {med["cpu_rate"]:,.0f} msg per '
+              f'CPU second{both})')
+        out_size = sum(p.stat().st_size for p in (res.out_dir / 'output_bag').iterdir())
+        print(f'output bag: {out_size / 1e6:.1f} MB, {sum(res.summary["outputs"].values()):,} output messages '
+              f'({", ".join(f"{k} {v:,}" for k, v in sorted(res.summary["outputs"].items()))})')
+        same_summary = (Path(tmp) / 'round0' / 'summary.json').read_bytes() == (Path(tmp) / 'round1' / 'summary.json').read_bytes()
+        same_bag = _bag_messages(Path(tmp) / 'round0' / 'output_bag') == _bag_messages(Path(tmp) / 'round1' / 'output_bag')
+        print(f'two replays: summary.json {"identical" if same_summary else "DIFFERENT"}, output-bag messages '
+              f'{"identical" if same_bag else "DIFFERENT"}')
 
         tm = Timers()
         for name in ('update_imu', 'update_measurement', 'tick'):
@@ -147,33 +186,19 @@ def main(argv=None) -> int:
         tm.wrap(OutputProcess, 'write', 'output bag: queue for the helper (+ pickle, pipe)')
         tm.wrap(OutputProcess, 'close', 'output bag: queue for the helper (+ pickle, pipe)')
         tm.wrap(OutputProcess, '_send', '  of which pickle + pipe (blocks when full)')
-        tm.wrap(plots, 'plot_report', 'report plots')
+        if not helper_expected:
+            import rollover_monitor.plots.recording as plots     # here only: the replay's helper draws otherwise
+            tm.wrap(plots, 'plot_report', 'report plots')
         tm.wrap(replay_mod, 'build_summary', 'summary')
         tm.wrap(replay_mod, 'write_summary', 'summary')
         try:
-            t0, c0 = time.perf_counter(), time.process_time()
-            res = replay_mod.replay(bag, Path(tmp) / 'out', tractor=tractor, writer_process=writer_process)
-            t_replay, cpu_replay = time.perf_counter() - t0, time.process_time() - c0
+            t0 = time.perf_counter()
+            res = replay_mod.replay(bag, Path(tmp) / 'timed', tractor=tractor, writer_process=writer_process)
+            t_replay = time.perf_counter() - t0
         finally:
             tm.restore()
         helper = res.helper
-        cpu_helper = helper['cpu_s'] if helper else 0.0
-        rate = res.messages / t_replay
-        print(f'replay: monitor + all outputs + report   {rate:10,.0f} msg/s  ({t_replay:.2f} s, '
-              f'{sum(res.summary["outputs"].values()):,} output messages)')
-        ratio = rate / rate_ceil
-        print(f'ratio replay / ceiling: {ratio:.3f}   ({"meets" if ratio >= 0.25 else "MISSES"} the 0.25 floor; '
-              f'goal 0.5 {"met" if ratio >= 0.5 else "not met"})')
-        cpu_all = cpu_replay + cpu_helper
-        cpu_ratio = (res.messages / cpu_all) / (n_ceil / cpu_ceil)
-        both = f'; replay {cpu_replay:.2f} s + helper {cpu_helper:.2f} s' if helper else ''
-        print(f'ratio in CPU time (each run\'s own process CPU seconds, not its share of a busy machine; '
-              f'the replay\'s helper included): {cpu_ratio:.3f}   (replay {res.messages / cpu_all:,.0f} msg per '
-              f'CPU second{both})')
-        out_size = sum(p.stat().st_size for p in (Path(tmp) / 'out' / 'output_bag').iterdir())
-        print(f'load average after the replay {os.getloadavg()[0]:.1f}')
-        print(f'output bag: {out_size / 1e6:.1f} MB, {sum(res.summary["outputs"].values()):,} output messages '
-              f'({", ".join(f"{k} {v:,}" for k, v in sorted(res.summary["outputs"].items()))})')
+        print(f'the replay with its parts timed: {t_replay:.2f} s (load {os.getloadavg()[0]:.1f})')
         where = 'where the replay time goes' + (' (the replay\'s process):' if helper else ':')
         print(where)
         keys = ['monitor: estimator + risk', 'outputs: state, level/stop, diagnostics', 'output bag: serialise']
@@ -198,7 +223,7 @@ def main(argv=None) -> int:
               f'{rest / n_imu * 1e6:7.1f} us per IMU message')
         if helper:
             print(f'helper process ({helper["start_method"]}; beside the replay, in parallel): '
-                  f'{cpu_helper:.2f} CPU s, {helper["records"]:,} records')
+                  f'{helper["cpu_s"]:.2f} CPU s, {helper["records"]:,} records')
             for label, t in (('output bag: write (inputs + outputs)', helper['write_s']),
                              ('output bag: close', helper['close_s']),
                              (f'report plots ({len(helper["report"])} figures, '
@@ -209,13 +234,8 @@ def main(argv=None) -> int:
         print(f'monitor alone would allow at most {res.messages / mon:,.0f} msg/s '
               f'({mon / tm.n["monitor: estimator + risk"] * 1e6:.0f} us per monitor step, '
               f'{tm.n["monitor: estimator + risk"]:,} steps incl. {res.summary["ticks"]:,} ticks)')
-        print('monitor step / ceiling read per message: {:.1f}x'.format(
-            (mon / tm.n['monitor: estimator + risk']) / (t_ceil / n_ceil)))
-        replay_mod.replay(bag, Path(tmp) / 'out2', tractor=tractor, writer_process=writer_process)
-        same_summary = (Path(tmp) / 'out' / 'summary.json').read_bytes() == (Path(tmp) / 'out2' / 'summary.json').read_bytes()
-        same_bag = _bag_messages(Path(tmp) / 'out' / 'output_bag') == _bag_messages(Path(tmp) / 'out2' / 'output_bag')
-        print(f'two replays: summary.json {"identical" if same_summary else "DIFFERENT"}, output-bag messages '
-              f'{"identical" if same_bag else "DIFFERENT"}')
+        print('monitor step / ceiling read per message (median round): {:.1f}x'.format(
+            (mon / tm.n['monitor: estimator + risk']) / (1.0 / med['rate_ceil'])))
     return 0
 
 
