@@ -1,9 +1,9 @@
 """Benchmark: replay throughput (messages/s) next to the raw rosbags read + deserialise rate of the
 same bag (the ceiling of any offline replay), and where the replay's time goes.
 
-The ratio is measured in ``--rounds`` rounds (default 3), each the ceiling then the replay, one
-after the other: this VM's speed changes by up to a factor of two within minutes, so every
-round's ratio is printed and the median is the figure. The breakdown comes from one more replay
+The ratio is measured in ``--rounds`` rounds (default 3, always odd), each the ceiling then the
+replay, one after the other: this VM's speed changes by up to a factor of two, sometimes within
+minutes, so every round's ratio is printed and the median is the figure. The breakdown comes from one more replay
 with every part wrapped in a timer (the wrappers add about a microsecond per call, so that
 replay is a little slower than the plain rounds).
 
@@ -13,15 +13,18 @@ speed. The ceiling is ``AnyReader.messages()`` + ``deserialize()`` over every me
 is ``rollover_monitor.recordings.replay.replay`` with its defaults (the state at output_rate_hz,
 level and stop on change, diagnostics, report plots, summary), timed end to end.
 
-Its parts are timed by wrapping the functions that do them.
-From ``WRITER_PROCESS_MIN_MESSAGES`` messages (the default bag has more) the replay writes the
-output bag and draws the report in a helper process (half of the figures in a child it forks),
-which wrappers here cannot see: the replay's process then shows what it spends queueing records
-for the helper (pickling, the pipe) and waiting for it at the end, and the helper's own figures
-(its CPU seconds, the wall seconds of its writes, its close and its report; ``ReplayResult.helper``)
+Its parts are timed by wrapping the functions that do them. From ``WRITER_PROCESS_MIN_MESSAGES``
+messages (the default bag has more) the replay writes the output bag and draws the report in a
+helper process (two of the six figures, about half of the drawing, in a child it forks), which
+wrappers here cannot see: the replay's process then shows what it spends queueing records for
+the helper (pickling, the pipe) and waiting for it at the end, and the helper's own figures (its
+CPU seconds, the wall seconds of its writes, its close and its report; ``ReplayResult.helper``)
 are listed apart, beside the replay's time, not inside it. The CPU ratio counts the CPU seconds
-of the replay's process and the helper's (not the figure child's: it only runs while the replay's
-process waits).
+of the replay's process, the helper's and its figure child's.
+
+Last, the cost of reading one IMU message both ways over every IMU message of the bag: straight
+from its bytes (``bagmsg.imu_sample_of_cdr``, the replay's path) and with rosbags' deserialiser
+and ``conversions.imu_sample``.
 ``--writer-process no`` replays with the in-process writer instead, for comparison.
 
 The first two rounds' replays are checked to give a byte-identical summary.json and identical
@@ -108,6 +111,22 @@ class Timers:
             setattr(owner, name, fn)
 
 
+def imu_read_costs(path):
+    """(us per IMU message read from its bytes, us with rosbags' deserialiser + the conversion)."""
+    from rollover_monitor import conversions
+    with AnyReader([Path(path)], default_typestore=bagmsg.typestore()) as r:
+        raws = [bytes(raw) for c, _t, raw in r.messages() if c.msgtype == 'sensor_msgs/msg/Imu']
+        perf = time.perf_counter
+        t0 = perf()
+        for raw in raws:
+            bagmsg.imu_sample_of_cdr(raw)
+        t1 = perf()
+        for raw in raws:
+            conversions.imu_sample(r.deserialize(raw, 'sensor_msgs/msg/Imu'))
+        t2 = perf()
+    return (t1 - t0) / len(raws) * 1e6, (t2 - t1) / len(raws) * 1e6, len(raws)
+
+
 def _bag_messages(path):
     with AnyReader([Path(path)], default_typestore=bagmsg.typestore()) as r:
         return [(c.topic, c.msgtype, t, bytes(raw)) for c, t, raw in r.messages()]
@@ -135,17 +154,19 @@ def main(argv=None) -> int:
               f'{size / 1e6:.1f} MB (written in {t_write:.1f} s)')
 
         rounds = []
-        for k in range(max(args.rounds, 2)):
+        n_rounds = max(args.rounds, 3) | 1          # odd, so that the median is one round's
+        for k in range(n_rounds):
             n_ceil, t_ceil, cpu_ceil = ceiling(bag)
             t0, c0 = time.perf_counter(), time.process_time()
             res = replay_mod.replay(bag, Path(tmp) / f'round{k}', tractor=tractor, writer_process=writer_process)
             t_replay, cpu_replay = time.perf_counter() - t0, time.process_time() - c0
-            cpu_all = cpu_replay + (res.helper['cpu_s'] if res.helper else 0.0)
+            helper_cpu = res.helper['cpu_s'] + res.helper['report_child_cpu_s'] if res.helper else 0.0
+            cpu_all = cpu_replay + helper_cpu
             rounds.append(dict(rate_ceil=n_ceil / t_ceil, cpu_rate_ceil=n_ceil / cpu_ceil, t_replay=t_replay,
                                rate=res.messages / t_replay, cpu_rate=res.messages / cpu_all,
                                ratio=(res.messages / t_replay) / (n_ceil / t_ceil),
                                cpu_ratio=(res.messages / cpu_all) / (n_ceil / cpu_ceil), res=res,
-                               cpu_replay=cpu_replay))
+                               cpu_replay=cpu_replay, helper_cpu=helper_cpu))
             r = rounds[-1]
             print(f'round {k + 1}: ceiling {r["rate_ceil"]:9,.0f} msg/s ({t_ceil:.2f} s), replay {r["rate"]:7,.0f} msg/s '
                   f'({t_replay:.2f} s): ratio {r["ratio"]:.3f} (CPU {r["cpu_ratio"]:.3f}), load {os.getloadavg()[0]:.1f}')
@@ -160,9 +181,10 @@ def main(argv=None) -> int:
         print(f'ratio replay / ceiling, median of {len(rounds)} rounds: {ratio:.3f}   '
               f'({"meets" if ratio >= 0.25 else "MISSES"} the 0.25 floor; goal 0.5 {"met" if ratio >= 0.5 else "not met"}; '
               f'rounds {each})')
-        both = f'; replay {med["cpu_replay"]:.2f} s + helper {helper["cpu_s"]:.2f} s' if helper else ''
+        both = (f'; replay {med["cpu_replay"]:.2f} s + helper {helper["cpu_s"]:.2f} s + its figure child '
+                f'{helper["report_child_cpu_s"]:.2f} s' if helper else '')
         print(f'ratio in CPU time (each run\'s own process CPU seconds, not its share of a busy machine; '
-              f'the replay\'s helper included): {med["cpu_ratio"]:.3f}   (replay {med["cpu_rate"]:,.0f} msg per '
+              f'the replay\'s helper and its figure child included): {med["cpu_ratio"]:.3f}   (replay {med["cpu_rate"]:,.0f} msg per '
               f'CPU second{both})')
         out_size = sum(p.stat().st_size for p in (res.out_dir / 'output_bag').iterdir())
         print(f'output bag: {out_size / 1e6:.1f} MB, {sum(res.summary["outputs"].values()):,} output messages '
@@ -236,6 +258,9 @@ def main(argv=None) -> int:
               f'{tm.n["monitor: estimator + risk"]:,} steps incl. {res.summary["ticks"]:,} ticks)')
         print('monitor step / ceiling read per message (median round): {:.1f}x'.format(
             (mon / tm.n['monitor: estimator + risk']) / (1.0 / med['rate_ceil'])))
+        fast, slow, n = imu_read_costs(bag)
+        print(f'an IMU message read from its bytes {fast:.1f} us, with rosbags\' deserialiser + the conversion '
+              f'{slow:.1f} us ({n:,} messages, both ways)')
     return 0
 
 

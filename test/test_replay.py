@@ -278,6 +278,84 @@ def test_imu_read_from_its_bytes_on_the_recordings(tip_bags):
     assert n > 1000
 
 
+SWAPPED_IMU = """std_msgs/Header header
+geometry_msgs/Quaternion orientation
+float64[9] orientation_covariance
+geometry_msgs/Vector3 linear_acceleration
+float64[9] linear_acceleration_covariance
+geometry_msgs/Vector3 angular_velocity
+float64[9] angular_velocity_covariance
+"""
+
+
+def _imu_bag_of_its_own_type(path, definition, n=600):
+    """A bag of a tractor standing on 5 deg whose /imu/data carries `definition` as
+    sensor_msgs/msg/Imu (the bag's own version of the type: the same bytes per message)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    ts = get_typestore(Stores.EMPTY)
+    ts.register({k: v for k, v in bagmsg.typestore().fielddefs.items() if k != 'sensor_msgs/msg/Imu'})
+    ts.register(get_types_from_msg(definition, 'sensor_msgs/msg/Imu'))
+    T = ts.types
+    g, roll = synthetic.G, math.radians(5.0)
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conn = w.add_connection(topics.IMU, 'sensor_msgs/msg/Imu', typestore=ts)
+        for i in range(n):
+            t = synthetic.T0_NS + i * 10_000_000
+            msg = T['sensor_msgs/msg/Imu'](
+                header=T['std_msgs/msg/Header'](stamp=T['builtin_interfaces/msg/Time'](sec=t // 10 ** 9, nanosec=t % 10 ** 9),
+                                                frame_id='imu_link'),
+                orientation=T['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0),
+                orientation_covariance=np.array([-1.0] + [0.0] * 8),
+                linear_acceleration=T['geometry_msgs/msg/Vector3'](x=0.0, y=g * math.sin(roll), z=g * math.cos(roll)),
+                linear_acceleration_covariance=np.zeros(9),
+                angular_velocity=T['geometry_msgs/msg/Vector3'](x=0.0, y=0.0, z=0.0),
+                angular_velocity_covariance=np.zeros(9))
+            w.write(conn, t, ts.serialize_cdr(msg, 'sensor_msgs/msg/Imu'))
+    return path
+
+
+def test_a_bag_with_its_own_imu_definition_is_read_by_rosbags(tmp_path, module_tractor, monkeypatch):
+    """rosbags decodes with the definitions stored in the bag: when the bag's sensor_msgs/Imu is
+    not the one the byte reading assumes (here the two vectors swapped: same size, other meaning),
+    every IMU message goes to rosbags, and the monitor sees the bag's meaning."""
+    bag = _imu_bag_of_its_own_type(tmp_path / 'swapped', SWAPPED_IMU)
+    normal = synthetic.write_bag(tmp_path / 'normal', synthetic.tip_messages(2.0))
+    with BagReader(bag) as r:
+        assert not r.decodes_like_default('sensor_msgs/msg/Imu')
+        assert r.decodes_like_default('std_msgs/msg/Header')
+    with BagReader(normal) as r:
+        assert r.decodes_like_default('sensor_msgs/msg/Imu')
+    res = replay(bag, tmp_path / 'out', tractor=module_tractor, names={'bag': 'b'})
+    imu = res.summary['counts'][topics.IMU]
+    assert imu['processed'] == 600 and imu['rejected'] == 0
+    last = [m for m in read_all(tmp_path / 'out' / 'output_bag') if m[0] == topics.STATE][-1]
+    state = bagmsg.deserialize(last[3], last[1])
+    assert math.degrees(state.roll_rad) == pytest.approx(5.0, abs=0.5)       # the bag's meaning of the fields
+    monkeypatch.setattr(bagmsg, 'imu_fields_of_cdr', lambda raw: None)     # rosbags for every message
+    ref = replay(bag, tmp_path / 'ref', tractor=module_tractor, names={'bag': 'b'})
+    assert ref.summary == res.summary
+    assert (tmp_path / 'out' / 'summary.json').read_bytes() == (tmp_path / 'ref' / 'summary.json').read_bytes()
+
+
+def test_an_imu_layout_the_byte_reading_declines_is_still_fed(tmp_path, module_tractor):
+    """IMU bytes with the padding rosbags allows after a message (1-3 bytes): not the plain layout,
+    so rosbags reads them, and the monitor processes them like the others."""
+    msgs = synthetic.tip_messages(3.0)
+    raw_msgs = []
+    for i, (topic, msgtype, t, fields) in enumerate(msgs):
+        raw = bagmsg.serialize(msgtype, fields)
+        if topic == topics.IMU and i % 3 == 0:
+            raw += b'\x00\x00\x00'
+            assert bagmsg.imu_fields_of_cdr(raw) is None and bagmsg.deserialize(raw, msgtype) is not None
+        raw_msgs.append((topic, msgtype, t, raw))
+    bag = synthetic.write_bag(tmp_path / 'padded', raw_msgs)
+    res = replay(bag, tmp_path / 'out', tractor=module_tractor)
+    imu = res.summary['counts'][topics.IMU]
+    assert imu['messages'] == sum(1 for m in msgs if m[0] == topics.IMU)
+    assert imu['rejected'] == 0 and imu['processed'] == imu['messages']
+
+
 def conversions_imu(msg):
     from rollover_monitor import conversions
     return conversions.imu_sample(msg)
@@ -288,8 +366,9 @@ def test_plain_measurements_equal_those_of_the_built_message():
     from rollover_monitor import conversions
     from rollover_monitor.can.decode import CanValue
     values = [CanValue(st, q, v, 'test', 0) for st in (1, 999_999_999, 1_000_000_000, 1_700_000_000_123_456_789)
-              for q, v in (('roll', 0.25), ('pitch', -0.125), ('roll', math.nan), ('wheel_speed', 3.5),
-                           ('ground_speed', -0.75), ('ground_speed', math.inf))]
+              for q, v in (('roll', 0.25), ('pitch', -0.125), ('wheel_speed', 3.5), ('ground_speed', -0.75),
+                           ('ground_speed', math.inf))]
+    values += [CanValue(5_000_000_000, 'roll', math.nan, 'test', 0), CanValue(6_000_000_000, 'pitch', 0.5, 'test', 0)]
     n = 0
     for topic, msgtype, _st, fields in conversions.can_value_messages(values, 'base_link'):
         kind = conversions.TOPIC_KINDS[topic]
@@ -298,7 +377,7 @@ def test_plain_measurements_equal_those_of_the_built_message():
         assert [(m.stamp_ns, m.quantity, np.float64(m.value).tobytes(), m.variance) for m in plain] == \
             [(m.stamp_ns, m.quantity, np.float64(m.value).tobytes(), m.variance) for m in built]
         n += 1
-    assert n == 16                       # per stamp: one slope (roll and pitch), three speeds
+    assert n == 18                       # per stamp: one slope (roll and pitch), three speeds; two slopes alone
 
 
 def test_builder_fills_defaults_and_nests():

@@ -165,8 +165,7 @@ def test_killed_helper_is_raised(bag, module_tractor, tmp_path, monkeypatch):
 
 @pytest.mark.parametrize('how', ['raises', 'killed'])
 def test_a_failed_figure_process_is_named(bag, module_tractor, tmp_path, monkeypatch, how):
-    """The helper draws FORKED_FIGURES in a forked child: its failure is raised, named, and the
-    child is reaped."""
+    """The helper draws FORKED_FIGURES in a forked child: its failure is raised and named."""
     from rollover_monitor.plots import recording
     parent, real = os.getpid(), recording.plot_report
 
@@ -187,6 +186,48 @@ def test_a_failed_figure_process_is_named(bag, module_tractor, tmp_path, monkeyp
     else:
         assert 'exited with code 1: ValueError: a broken figure' in text
     assert not (tmp_path / 'out' / 'summary.json').exists()
+    assert no_helper_left()
+
+
+def _running(pid: int) -> bool:
+    """True while process `pid` exists and is not a zombie (a killed orphan may wait to be reaped)."""
+    try:
+        state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+    except OSError:
+        return False
+    return state not in ('Z', 'X')
+
+
+def test_the_figure_child_dies_with_a_killed_helper(bag, module_tractor, tmp_path, monkeypatch):
+    """A helper killed while its forked child draws takes the child with it: no process is left
+    writing figures into the report after the replay has failed."""
+    import time
+    from rollover_monitor.plots import recording
+    parent, real = os.getpid(), recording.plot_report
+    pidfile = tmp_path / 'child.pid'
+
+    def slow(**kw):
+        if os.getpid() != parent:
+            if kw.get('names') == list(output_process.FORKED_FIGURES):        # the child
+                pidfile.write_text(str(os.getpid()))
+                time.sleep(60)
+            else:                                                              # the helper, while the child draws
+                deadline = time.monotonic() + 30
+                while not pidfile.exists() and time.monotonic() < deadline:
+                    time.sleep(0.01)
+                time.sleep(0.2)
+                os.kill(os.getpid(), signal.SIGKILL)
+        return real(**kw)
+    monkeypatch.setattr(recording, 'plot_report', slow)
+    monkeypatch.setattr(output_process, 'start_method', lambda: 'fork')     # the helper inherits the patch
+    with pytest.raises(OutputProcessError, match='killed by signal 9'):
+        replay(bag, tmp_path / 'out', tractor=module_tractor, writer_process=True)
+    child = int(pidfile.read_text())
+    deadline = time.monotonic() + 10
+    while _running(child) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not _running(child)
+    assert not (tmp_path / 'out' / 'report' / 'overview.png').exists()
     assert no_helper_left()
 
 

@@ -249,8 +249,6 @@ FIGURES = {
 }
 
 
-
-
 def plot_report(series, report_dir, thresholds, rops_rating, t0_ns=None, title='', can=None, accel=None,
                 names=None) -> list:
     """Write the report PNGs into `report_dir`; returns their paths (overview first).

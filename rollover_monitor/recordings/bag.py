@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Iterator, NamedTuple
 
 from rosbags.highlevel import AnyReader
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import Nodetype, Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.typesys import get_types_from_idl, get_types_from_msg
@@ -275,6 +275,25 @@ class BagReader:
             return sorted(self.path.glob('*.db3' if self.storage == 'sqlite3' else '*.mcap'))
         return [self.path]
 
+    def decodes_like_default(self, msgtype: str) -> bool:
+        """True when this reader decodes `msgtype` with the same field definitions, nested types
+        included, as the package's typestore (rosbags decodes with the definitions stored in the
+        bag; a bag may carry its own version of a type)."""
+        ts = self._reader.typestore if self._reader is not None else self.ts
+        ref = self.ts
+        todo, seen = [msgtype], set()
+        while todo:
+            name = todo.pop()
+            if name in seen:
+                continue
+            seen.add(name)
+            mine, theirs = ts.fielddefs.get(name), ref.fielddefs.get(name)
+            if mine is None or mine != theirs:
+                return False
+            for _field, desc in mine[1]:
+                todo.extend(_nested_types(desc))
+        return True
+
     def deserialize(self, raw, msgtype):
         if self._reader is not None:
             return self._reader.deserialize(raw, msgtype)
@@ -293,6 +312,16 @@ class BagReader:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _nested_types(desc) -> list:
+    """The message type names a rosbags field description refers to (directly or as elements)."""
+    node, sub = desc
+    if int(node) == int(Nodetype.NAME):
+        return [sub]
+    if int(node) in (int(Nodetype.ARRAY), int(Nodetype.SEQUENCE)):
+        return _nested_types(sub[0])
+    return []
 
 
 def _sqlite_rows(files) -> list:

@@ -9,8 +9,9 @@ events have 1 in the second place, so a bag message goes first at equal keys):
   through, or ``'bad_stamp'`` for an input whose header stamp is unusable;
 * ``message``: the ``BagMessage``;
 * ``extra``: for an IMU message in the plain layout, its fields read from the bytes
-  (``bagmsg.imu_fields_of_cdr``); for ``'bad_stamp'``, ``(input kind, problem, example)`` with
-  the example of a stamp far from the receive time (else None); otherwise None.
+  (``bagmsg.imu_fields_of_cdr``; only when the bag's definition of sensor_msgs/Imu is the one
+  that reading assumes, ``read_imu_bytes``); for ``'bad_stamp'``, ``(input kind, problem,
+  example)`` with the example of a stamp far from the receive time (else None); otherwise None.
 """
 from __future__ import annotations
 
@@ -24,9 +25,11 @@ KEY_WINDOW_S = 5.0
 FAR = 'stamp_far_from_receive_time'
 
 
-def bag_events(messages, can_log: bool):
+def bag_events(messages, can_log: bool, read_imu_bytes: bool = True):
     """The events of `messages` (``BagReader.messages()``); `can_log`: a CAN log is the CAN source,
-    so the bag's CAN topics are passed through."""
+    so the bag's CAN topics are passed through; `read_imu_bytes`: IMU messages may be read from
+    their bytes (``BagReader.decodes_like_default('sensor_msgs/msg/Imu')``), else rosbags reads
+    every one."""
     kinds = conversions.TOPIC_KINDS
     window = int(KEY_WINDOW_S * 1e9)
     imu_fields = bagmsg.imu_fields_of_cdr
@@ -50,4 +53,4 @@ def bag_events(messages, can_log: bool):
                 example = {'topic': m.topic, 'stamp_ns': s, 'receive_ns': m.log_ns, 'offset_s': (s - m.log_ns) * 1e-9}
                 yield (m.log_ns, 0, seq, 'bad_stamp', m, (kind, FAR, example))
                 continue
-        yield (m.log_ns, 0, seq, kind, m, imu_fields(m.raw) if kind == 'imu' else None)
+        yield (m.log_ns, 0, seq, kind, m, imu_fields(m.raw) if kind == 'imu' and read_imu_bytes else None)

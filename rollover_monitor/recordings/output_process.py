@@ -20,10 +20,12 @@ end, and the helper is always joined or terminated.
 :meth:`OutputProcess.send_report` hands the helper the report to draw after closing the bag
 (``plot_report``'s keywords, the series as plain arrays), then :meth:`OutputProcess.finish` waits
 for the helper's answer and joins it. The helper imports matplotlib in a thread of its own while
-it writes (``_Preload``: about half a second that is then off every path), and draws
-``FORKED_FIGURES`` in a forked child while it draws the others: the replay's process only waits
-for the two, never loads matplotlib, and the figures are the same files. A child that fails or is
-killed is named in the ``OutputProcessError``.
+it writes (``_Preload``: about half a second, spent beside the writes, which share the helper's
+core with it, instead of at the end), and draws ``FORKED_FIGURES`` (two of the six figures, about
+half of the drawing time) in a forked child while it draws the others: the replay's process only
+waits for the two, never loads matplotlib, and the figures are the same files. A child that
+fails or is killed is named in the ``OutputProcessError``; the child is killed with the helper
+(Linux ``PR_SET_PDEATHSIG``; elsewhere the helper draws every figure itself).
 
 Start method (:func:`start_method`): ``fork`` (about 10 ms; the helper inherits the imported
 modules) when the process runs no other Python thread and has not imported rclpy (whose DDS
@@ -55,16 +57,17 @@ from rollover_monitor.recordings.errors import BagWriteError
 CHUNK_RECORDS = 1024          # ~0.35 MB of IMU records: per-record pipe cost about 1 us
 PIPE_BYTES = 1 << 20          # Linux pipe buffer asked for (the unprivileged maximum by default)
 JOIN_TIMEOUT_S = 10.0
-#: the report figures the helper draws in a forked child while it draws the others (about half
-#: of the drawing time each, ``bench/bench_replay.py``)
+#: the report figures the helper draws in a forked child while it draws the other four: two of
+#: the six, about half of the drawing time (each figure timed alone on the benchmark bag's
+#: series, 19 Dec: overview 0.25-0.36 s, levels 0.05-0.06 s, the other four 0.36-0.38 s together)
 FORKED_FIGURES = ('overview.png', 'levels.png')
 _CLOSE = 'close'
 _FINISH = 'finish'
 
 
 class OutputProcessError(BagWriteError):
-    """The helper process that writes the output bag (and draws part of the report) failed; the
-    message names its cause."""
+    """The helper process that writes the output bag (and draws the report) failed; the message
+    names its cause."""
 
 
 def start_method() -> str:
@@ -139,8 +142,8 @@ class OutputProcess:
 
     # ------------------------------------------------------------ the end
     def send_report(self, report: dict | None) -> None:
-        """Hand the helper the report figures it is to draw after closing the bag (`report`:
-        ``plot_report``'s keywords, ``names`` included); returns at once."""
+        """Hand the helper the report to draw after closing the bag (`report`: ``plot_report``'s
+        keywords; ``names`` to draw only some figures); returns at once."""
         self.close()
         if self._finish_sent:
             return
@@ -245,25 +248,50 @@ class _Preload(threading.Thread):
             raise self.error
 
 
+def _die_with_parent(parent: int) -> None:
+    """In a forked child: be killed by the kernel when the parent dies (Linux ``PR_SET_PDEATHSIG``),
+    so that terminating the helper also ends the figure it was waiting for; and leave at once if
+    the parent is already gone."""
+    try:
+        import ctypes
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL, 0, 0, 0)      # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+    if os.getppid() != parent:
+        os._exit(1)
+
+
 def _draw(report) -> tuple:
     """Draw the report's figures: ``FORKED_FIGURES`` in a forked child, the others here at the
     same time (two cores: the replay's process only waits now). Returns (every figure drawn,
-    those the child drew). Where there is no fork, all are drawn here."""
+    those the child drew, the child's CPU seconds). Where there is no fork that dies with its
+    parent (not Linux), all are drawn here."""
     from rollover_monitor.plots.recording import plot_report
     from rollover_monitor.plots.report_files import FIGURE_NAMES
-    names = [n for n in FIGURE_NAMES if report.get('names') is None or n in report['names']]
+    asked = report.get('names')
+    unknown = sorted(set(asked or ()) - set(FIGURE_NAMES))
+    if unknown:
+        raise ValueError(f'unknown report figures {unknown}; known: {list(FIGURE_NAMES)}')
+    names = [n for n in FIGURE_NAMES if asked is None or n in asked]
     forked = [n for n in names if n in FORKED_FIGURES]
     here = [n for n in names if n not in forked]
-    if not (forked and here and hasattr(os, 'fork')):
+    if not (forked and here and hasattr(os, 'fork') and sys.platform.startswith('linux')):
         plot_report(**dict(report, names=names))
-        return names, []
-    # no other thread runs here now (the preload is joined), so the child is a clean copy
+        return names, [], 0.0
+    # no other Python thread runs here now (the preload is joined), so the child is a clean copy
+    parent = os.getpid()
     r, w = os.pipe()
-    pid = os.fork()
+    try:
+        pid = os.fork()
+    except BaseException:
+        os.close(r)
+        os.close(w)
+        raise
     if pid == 0:                                   # the child: its figures, then out (no cleanup)
         code = 0
         try:
             os.close(r)
+            _die_with_parent(parent)
             plot_report(**dict(report, names=forked))
         except BaseException as exc:  # noqa: BLE001 - the text goes to the helper
             code = 1
@@ -279,12 +307,12 @@ def _draw(report) -> tuple:
     finally:
         with os.fdopen(r, 'rb') as fh:
             text = fh.read().decode(errors='replace')
-        _pid, status = os.waitpid(pid, 0)
+        _pid, status, usage = os.wait4(pid, 0)
     if status != 0:
         how = (f'was killed by signal {os.WTERMSIG(status)}' if os.WIFSIGNALED(status)
                else f'exited with code {os.WEXITSTATUS(status)}')
         raise RuntimeError(f'the process drawing {", ".join(forked)} {how}' + (f': {text}' if text else ''))
-    return names, forked
+    return names, forked, usage.ru_utime + usage.ru_stime
 
 
 def _helper(data, result, ours, path, storage):
@@ -294,7 +322,8 @@ def _helper(data, result, ours, path, storage):
     for c in ours:
         c.close()
     perf = time.perf_counter
-    stats = {'records': 0, 'write_s': 0.0, 'close_s': 0.0, 'report_s': 0.0, 'report': []}
+    stats = {'records': 0, 'write_s': 0.0, 'close_s': 0.0, 'report_s': 0.0, 'report': [], 'report_forked': [],
+             'report_child_cpu_s': 0.0}
     phase = 'creating the bag'
     n = 0
     preload = _Preload()
@@ -332,7 +361,7 @@ def _helper(data, result, ours, path, storage):
             preload.join()
             report['series'] = SimpleNamespace(**report['series'])
             report['thresholds'] = SimpleNamespace(**report['thresholds'])
-            stats['report'], stats['report_forked'] = _draw(report)
+            stats['report'], stats['report_forked'], stats['report_child_cpu_s'] = _draw(report)
             stats['report_s'] = perf() - t0
         stats['cpu_s'] = time.process_time()
         result.send(('ok', stats))

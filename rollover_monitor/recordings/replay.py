@@ -8,7 +8,8 @@ given they are the CAN source: ``/can/*`` topics of the bag are then passed thro
 Order and time:
 
 * The bag is read in its own order (receive time: what the live node saw). CAN-log frames
-  are merged in by stamp; the merge key of a bag input message is its header stamp.
+  are merged in by stamp; the merge key of a bag message is its receive time
+  (``bag_events``).
 * The monitor gets header stamps. A stamp not newer than the previous one of its topic is
   *out of order*: counted, the first examples reported, and still given to the monitor
   (which resets its filter on a backwards IMU stamp, as the live node would).
@@ -35,9 +36,9 @@ a second core. The replay makes the same write
 calls either way (``self.writer.write``: a ``BagWriter`` in this process, or an
 ``OutputProcess`` that sends them in chunks to the helper's ``BagWriter``, which makes them in
 the same order), so the output bag is byte-identical. After closing the bag the helper draws
-the report (the same PNGs): it imports matplotlib while the replay runs and draws half of the
-figures in a forked child (``output_process.FORKED_FIGURES``), so this process never loads
-matplotlib and only waits at the end. The monitor, the series, the black box and the summary
+the report (the same PNGs): it imports matplotlib while the replay runs and draws two of the
+six figures (about half of the drawing) in a forked child (``output_process.FORKED_FIGURES``),
+so this process never loads matplotlib and only waits at the end. The monitor, the series, the black box and the summary
 stay in this process. Below the threshold (the test suite's small bags) a process would cost
 more than it saves.
 
@@ -69,7 +70,7 @@ from rollover_monitor.pipeline import Pipeline
 from rollover_monitor.plots.report_files import report_paths
 from rollover_monitor.recordings import bagmsg
 from rollover_monitor.recordings.bag import BagReader, BagWriter, remove_bag
-from rollover_monitor.recordings.bag_events import KEY_WINDOW_S, bag_events  # noqa: F401 - KEY_WINDOW_S: documented here
+from rollover_monitor.recordings.bag_events import bag_events
 from rollover_monitor.recordings.blackbox import BlackBox
 from rollover_monitor.recordings.errors import DamagedRecordingError, MissingTopicError, RecordingError, TopicTypeError
 from rollover_monitor.recordings.output_process import OutputProcess, OutputProcessError
@@ -159,9 +160,10 @@ class ReplayResult:
     messages: int
     error: RecordingError | None = None
     #: the helper process' figures when it wrote the output bag (``OutputProcess.finish``: records,
-    #: ``cpu_s``, ``write_s``, ``close_s``, ``report_s``, ``wait_s`` = how long this process waited
-    #: for it at the end, ``start_method``); None when the bag was written here. Wall-clock values:
-    #: for benchmarks, never written to an output file.
+    #: ``cpu_s`` (the helper's own), ``write_s``, ``close_s``, ``report_s``, ``report`` and
+    #: ``report_forked`` (the figures it drew, those its child drew), ``report_child_cpu_s``,
+    #: ``wait_s`` = how long this process waited for it at the end, ``start_method``); None when
+    #: the bag was written here. Wall-clock values: for benchmarks, never written to an output file.
     helper: dict | None = None
 
     @property
@@ -289,7 +291,8 @@ class Replayer:
             self.blackbox = BlackBox(float(self.values.get('blackbox.pre_s', 10.0)),
                                      float(self.values.get('blackbox.post_s', 5.0)), out_dir / 'blackbox',
                                      storage=self.storage)
-        streams = [bag_events(reader.messages(), can_log)]
+        imu_bytes = reader.decodes_like_default(topics.INPUT_TOPICS[topics.IMU])    # the bag's own IMU type: rosbags
+        streams = [bag_events(reader.messages(), can_log, imu_bytes)]
         if can_log:
             streams.append(self._can_events(can_frames, decoder))
             for t in (topics.CAN_SLOPE, topics.CAN_WHEEL_SPEED, topics.CAN_GROUND_SPEED):
@@ -364,8 +367,8 @@ class Replayer:
         helper = None
         if isinstance(self.writer, OutputProcess):
             # The helper draws the report after closing the bag (matplotlib imported there
-            # meanwhile, half of the figures in a forked child); its failure raises
-            # OutputProcessError here.
+            # meanwhile; two of the six figures, half of the drawing, in a forked child); its
+            # failure raises OutputProcessError here.
             self.writer.send_report(report)
             helper = self.writer.finish()
             pngs = report_paths(report['report_dir'])
