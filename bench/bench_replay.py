@@ -3,9 +3,9 @@ same bag (the ceiling of any offline replay), and where the replay's time goes.
 
 The ratio is measured in ``--rounds`` rounds (default 3, always odd), each the ceiling then the
 replay, one after the other: this VM's speed changes by up to a factor of two, sometimes within
-minutes, so every round's ratio is printed and the median is the figure. The breakdown comes from one more replay
-with every part wrapped in a timer (the wrappers add about a microsecond per call, so that
-replay is a little slower than the plain rounds).
+minutes, so every round's ratio is printed and the median is the figure. The breakdown comes
+from one more replay with every part wrapped in a timer (the wrappers add about a microsecond
+per call, so that replay is a little slower than the plain rounds).
 
 The bag (written once into a temporary directory) is a long synthetic drive on a side slope:
 ``--seconds`` x 200 Hz IMU (default 250 s = 50,000 IMU messages) + 10 Hz CAN slope + 20 Hz wheel
@@ -166,7 +166,7 @@ def main(argv=None) -> int:
                                rate=res.messages / t_replay, cpu_rate=res.messages / cpu_all,
                                ratio=(res.messages / t_replay) / (n_ceil / t_ceil),
                                cpu_ratio=(res.messages / cpu_all) / (n_ceil / cpu_ceil), res=res,
-                               cpu_replay=cpu_replay, helper_cpu=helper_cpu))
+                               cpu_replay=cpu_replay))
             r = rounds[-1]
             print(f'round {k + 1}: ceiling {r["rate_ceil"]:9,.0f} msg/s ({t_ceil:.2f} s), replay {r["rate"]:7,.0f} msg/s '
                   f'({t_replay:.2f} s): ratio {r["ratio"]:.3f} (CPU {r["cpu_ratio"]:.3f}), load {os.getloadavg()[0]:.1f}')

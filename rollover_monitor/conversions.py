@@ -40,8 +40,11 @@ def imu_sample(msg) -> ImuSample:
 def slope_measurements(msg) -> list:
     """geometry_msgs/Vector3Stamped (x roll, y pitch) -> measurements. A NaN field is passed on
     and rejected (and counted) by the filter as 'not available'."""
-    s = stamp_ns_of(msg)
-    return [ScalarMeasurement(s, 'roll', float(msg.vector.x)), ScalarMeasurement(s, 'pitch', float(msg.vector.y))]
+    return _slope(stamp_ns_of(msg), msg.vector.x, msg.vector.y)
+
+
+def _slope(stamp_ns: int, roll, pitch) -> list:
+    return [ScalarMeasurement(stamp_ns, 'roll', float(roll)), ScalarMeasurement(stamp_ns, 'pitch', float(pitch))]
 
 
 def speed_measurement(msg, quantity: str = 'speed') -> ScalarMeasurement:
@@ -71,8 +74,7 @@ def plain_measurements(topic_kind: str, fields: dict) -> list:
     st = fields['header']['stamp']
     s = int(st['sec']) * 1_000_000_000 + int(st['nanosec'])
     if topic_kind == 'slope':
-        v = fields['vector']
-        return [ScalarMeasurement(s, 'roll', float(v['x'])), ScalarMeasurement(s, 'pitch', float(v['y']))]
+        return _slope(s, fields['vector']['x'], fields['vector']['y'])
     return [ScalarMeasurement(s, topic_kind, float(fields['twist']['linear']['x']))]
 
 

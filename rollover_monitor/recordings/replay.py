@@ -38,9 +38,9 @@ calls either way (``self.writer.write``: a ``BagWriter`` in this process, or an
 the same order), so the output bag is byte-identical. After closing the bag the helper draws
 the report (the same PNGs): it imports matplotlib while the replay runs and draws two of the
 six figures (about half of the drawing) in a forked child (``output_process.FORKED_FIGURES``),
-so this process never loads matplotlib and only waits at the end. The monitor, the series, the black box and the summary
-stay in this process. Below the threshold (the test suite's small bags) a process would cost
-more than it saves.
+so this process never loads matplotlib and only waits at the end. The monitor, the series, the
+black box and the summary stay in this process. Below the threshold (the test suite's small
+bags) a process would cost more than it saves.
 
 What a failure of the helper means: a message whose bag time no bag can store (a corrupt CAN-log
 stamp) is refused in this process, before it is queued, by the check ``BagWriter.write`` makes
@@ -447,14 +447,9 @@ class Replayer:
         else:
             tc.last_stamp = stamp
 
-    def _feed(self, kind, msg, tc: TopicCounts, arrival_ns: int, meas=None):
-        """Feed one input message (`meas`: its measurements when they are already known)."""
-        if kind == 'imu':
-            self._feed_imu(conversions.imu_sample(msg), msg.header.frame_id, tc, arrival_ns)
-            return
+    def _feed_measurements(self, kind, meas, tc: TopicCounts, arrival_ns: int):
+        """Feed the measurements of one CAN input message (slope: roll and pitch; a speed)."""
         pl = self.pipeline
-        if meas is None:
-            meas = conversions.input_measurements(kind, msg)
         used, reasons = False, []
         for m in meas:
             step = pl.measurement(m, arrival_ns)
@@ -506,7 +501,10 @@ class Replayer:
         except Exception:  # noqa: BLE001 - corrupt CDR
             tc.reject('undecodable')
             return
-        self._feed(kind, msg, tc, key)
+        if kind == 'imu':
+            self._feed_imu(conversions.imu_sample(msg), msg.header.frame_id, tc, key)
+        else:
+            self._feed_measurements(kind, conversions.input_measurements(kind, msg), tc, key)
 
     def _bad_stamp_input(self, m, kind, problem, far_example):
         """An input with an unusable header stamp: kept in the output bag, counted, not fed."""
@@ -530,7 +528,7 @@ class Replayer:
         self._order(tc, topic, stamp)
         tc.messages += 1
         kind = INPUT_KINDS[topic]
-        self._feed(kind, None, tc, frame_stamp, conversions.plain_measurements(kind, fields))
+        self._feed_measurements(kind, conversions.plain_measurements(kind, fields), tc, frame_stamp)
 
     def _pass_through(self, m):
         tc = self.counts[m.topic]
