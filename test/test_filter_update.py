@@ -110,6 +110,58 @@ def test_update_equals_filterpy_reference(which, tmp_path):
         assert fast.counters['accel_rejected'] > 0
 
 
+def _as_arrays(sample):
+    if not hasattr(sample, 'gyro'):
+        return sample
+    return sample._replace(gyro=np.array(sample.gyro), accel=np.array(sample.accel))
+
+
+@pytest.mark.parametrize('which', ['demo', 'disagreeing'])
+def test_usual_sample_from_floats_equals_the_array_path(which, tmp_path):
+    """The shells hand the readings as lists of floats, and the usual sample takes the compiled
+    step straight from them (``RollFilter._values_step``); the same readings as numpy arrays
+    take the full path into the same kernel: identical states, counters and verdicts."""
+    cfg = build_settings(defaults()).filter
+    floats, arrays = RollFilter(cfg), RollFilter(cfg)
+    taken = []
+    values_step = floats._values_step
+    floats._values_step = lambda s: taken.append(1) or values_step(s)
+    for sample in samples_of(which, tmp_path):
+        if hasattr(sample, 'gyro'):
+            a, b = floats.update_imu(sample), arrays.update_imu(_as_arrays(sample))
+        else:
+            a, b = floats.update_scalar(sample), arrays.update_scalar(sample)
+        assert a == b
+        assert np.array_equal(floats._ekf.x, arrays._ekf.x) and np.array_equal(floats._ekf.P, arrays._ekf.P)
+    assert floats.counters == arrays.counters and floats.compiled_steps == arrays.compiled_steps > 1000
+    assert len(taken) >= floats.compiled_steps
+
+
+@pytest.mark.parametrize('bad, why', [
+    ([math.nan, 0.0, 0.0], 'gyro is not 3 finite numbers'),
+    ([0.0, math.inf, 0.0], 'gyro is not 3 finite numbers'),
+    ([40.0, 0.0, 0.0], 'gyro saturated'),
+    ([0.0, 0.0, -40.0], 'gyro saturated'),
+])
+def test_bad_reading_of_an_initialised_filter_is_rejected_and_counted(bad, why):
+    """A reading the compiled call declines goes the full way: rejected as invalid, named,
+    counted, and the state left as it was; the next good sample is fused again."""
+    g = 9.80665
+    f = RollFilter()
+    for i in range(300):
+        f.update_imu(ImuSample(i * 5_000_000, [0.0, 0.0, 0.0], [0.0, 0.0, g]))
+    x, steps = f._ekf.x.copy(), f.compiled_steps
+    res = f.update_imu(ImuSample(300 * 5_000_000, bad, [0.0, 0.0, g]))
+    assert (res.accepted, res.reason) == (False, 'invalid') and res.detail.startswith(why)
+    assert f.counters['imu_invalid'] == 1 and np.array_equal(f._ekf.x, x) and f.compiled_steps == steps
+    res = f.update_imu(ImuSample(300 * 5_000_000, [0.0, 0.0, 0.0], [0.0, 0.0, 200.0]))
+    assert (res.reason, f.counters['imu_invalid']) == ('invalid', 2) and 'accel saturated' in res.detail
+    res = f.update_imu(ImuSample(301 * 5_000_000, [0, 0, 0], [0.0, 0.0, g]))        # ints: the full path
+    assert res.accepted and f.compiled_steps == steps + 1
+    assert f.update_imu(ImuSample(302 * 5_000_000, [0.0, 0.0, 0.0], [0.0, 0.0, g])).accepted
+    assert f.compiled_steps == steps + 2
+
+
 def test_kernel_is_compiled_when_a_filter_is_built():
     """No sample pays for compilation: building a filter loads (or compiles) every kernel for the
     filter's array types, and the first sample runs on the already-compiled code."""
@@ -118,10 +170,11 @@ def test_kernel_is_compiled_when_a_filter_is_built():
                                                         kernel.joseph_update, kernel.stacked_update,
                                                         kernel.projected_variance, kernel.all_finite,
                                                         imu_step.imu_step, imu_step.imu_step_into,
-                                                        imu_step.estimate_values, imu_step.scalar_step)}
+                                                        imu_step.imu_values_step, imu_step.estimate_values,
+                                                        imu_step.scalar_step)}
     assert all(compiled.values()), compiled
     kernels = (kernel.innovation, kernel.joseph_update, imu_step.imu_step, imu_step.imu_step_into,
-               imu_step.estimate_values, imu_step.scalar_step,
+               imu_step.imu_values_step, imu_step.estimate_values, imu_step.scalar_step,
                imu_step.transition, imu_step.process_noise, imu_step.accel_model, imu_step.scalar_model)
     before = {f.__name__: len(f.signatures) for f in kernels}
     f = RollFilter()

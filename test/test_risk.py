@@ -120,6 +120,37 @@ def test_speed_advice_in_turn_keeps_reserve(tractor):
     assert effective_tilt(math.radians(25), v, 1.5)[0] == pytest.approx(allowed, abs=1e-6)
 
 
+def test_speed_advice_replaced_at_run_time_takes_effect(tractor):
+    """The node replaces the advice when a parameter changes: the next step keeps the new
+    reserve, as an assessor built with it does (and a right turn limits by the left side)."""
+    from dataclasses import replace
+    ra = RiskAssessor(tractor)
+    wider = replace(ra.advice, turn_reserve_deg=20.0)
+    ra.assess(0, math.radians(25), 0.0, 1.0, 1.5)
+    ra.advice = wider
+    for yaw, roll in ((1.5, 25.0), (-1.5, -25.0)):
+        v = ra.assess(10_000_000, math.radians(roll), 0.0, 1.0, yaw).recommended_max_speed
+        fresh = RiskAssessor(tractor, advice=wider).assess(10_000_000, math.radians(roll), 0.0, 1.0, yaw)
+        assert v == fresh.recommended_max_speed < wider.max_speed
+        allowed = ra.geo.tip_angle - math.radians(20.0)
+        assert abs(effective_tilt(math.radians(roll), v, yaw)[0]) == pytest.approx(allowed, abs=1e-6)
+
+
+def test_decide_then_commit_is_update():
+    """A decision taken with ``decide`` and published with ``commit`` does what ``update`` does,
+    through a rise, the hold and the fall with hysteresis."""
+    th = Thresholds(min_hold_s=0.5)
+    a, b = LevelMachine(th), LevelMachine(th)
+    steps = [(0, 30.0), (10, 5.0), (200, 11.5), (700, 11.5), (800, 13.0), (1400, 25.0), (2100, 25.0)]
+    for ms, margin in steps:
+        t = ms * 1_000_000
+        d = a.decide(t, margin, math.inf, 1e4, 0.1)
+        assert a.level == a.level and d[0] == a.peek(t, margin, math.inf, 1e4, 0.1)
+        assert a.commit(d) == b.update(t, margin, math.inf, 1e4, 0.1, False)
+        assert (a.level, a.since_ns, a.transitions) == (b.level, b.since_ns, b.transitions)
+    assert a.transitions >= 3
+
+
 def test_a_predicted_point_of_no_return_raises_warning_never_danger():
     """The forecast meets the CAUTION and WARNING times; DANGER needs the present state."""
     from rollover_monitor.risk.levels import raw_level

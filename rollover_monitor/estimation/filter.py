@@ -361,6 +361,7 @@ class RollFilter:
                             f(cfg.can_slope_lag_s), f(cfg.wheel_slip_turn_gain), f(cfg.wheel_slip_slope_gain))
         self._imu_pack = imu_step.pack_imu_consts(*self._predict_consts[:4], self._step_psd, _VAR_CAP,
                                                   *self._imu_consts, *self._accel_consts, float(self._gate_nis[3]))
+        self._saturation = (float(cfg.gyro_saturation), float(cfg.accel_saturation))
         imu_step.warm_up()                 # load or compile the kernels now, not on the first sample
         self._ekf = _RollEKF()
         self._last_speed: Optional[tuple[int, float, float]] = None
@@ -443,6 +444,10 @@ class RollFilter:
 
     def update_imu(self, sample: ImuSample) -> UpdateResult:
         """Validate, (re)initialise or predict to ``sample.stamp_ns``, fuse gyro and accel."""
+        if self._initialised and self.compiled_step and type(sample) is ImuSample:
+            done = self._values_step(sample)
+            if done is not None:
+                return done
         parsed = self._parse_imu(sample)
         if isinstance(parsed, str):
             self.counters['imu_invalid'] += 1
@@ -545,6 +550,52 @@ class RollFilter:
                                                       accel, r_gyro, r_accel, dt_ns * 1e-9, self._imu_pack)
         if status != imu_step.OK:
             return None                    # nothing written: the Python path takes the sample
+        return self._compiled_done(stamp, dt_ns, nis_g, nis_a)
+
+    def _values_step(self, sample: ImuSample) -> Optional[UpdateResult]:
+        """The usual sample of an initialised filter in one compiled call, from the shells' form
+        (an int stamp, gyro and accel as lists of three floats, covariances the filter has seen
+        on the previous sample): ``_parse_imu``'s checks of the readings run in the compiled call
+        (``imu_step.imu_values_step``), the rest here. None for anything else, or for what the
+        compiled call declines (an invalid reading, a gate, a fault); then nothing has changed
+        and the full path takes the sample: it validates, counts and explains as before."""
+        stamp, gyro, accel = sample.stamp_ns, sample.gyro, sample.accel
+        if type(stamp) is not int or type(gyro) is not list or type(accel) is not list or self.reference_update:
+            return None
+        memo = self._noise_memo
+        if memo is None or sample.gyro_cov is not memo[0] or sample.accel_cov is not memo[1] or not self._rot_identity:
+            return None
+        r_gyro, r_accel = memo[2]
+        if r_gyro is None or r_accel is None or len(gyro) != 3 or len(accel) != 3:
+            return None
+        gx, gy, gz = gyro
+        ax, ay, az = accel
+        if not (type(gx) is float and type(gy) is float and type(gz) is float and type(ax) is float
+                and type(ay) is float and type(az) is float):
+            return None
+        last = self._last_imu
+        if stamp < 0 or (last is not None and stamp <= last):
+            return None
+        dt_ns = stamp - self._stamp
+        if dt_ns > self._max_gap_ns:
+            return None
+        cfg, adaptive = self._cfg, self._adaptive
+        rate_on, accel_on = cfg.rate_adaptive_tau_s > 0.0, cfg.accel_adaptive_tau_s > 0.0
+        if (rate_on and 'rate' not in adaptive) or (accel_on and 'accel' not in adaptive):
+            return None
+        rm1, rm2 = adaptive['rate'] if rate_on else (self._no_stats, self._no_stats)
+        am1, am2 = adaptive['accel'] if accel_on else (self._no_stats, self._no_stats)
+        ekf = self._ekf
+        status, nis_g, nis_a = imu_step.imu_values_step(
+            ekf.x, ekf.P, self._rate_psd_extra, rm1, rm2, am1, am2, gx, gy, gz, ax, ay, az, r_gyro, r_accel,
+            dt_ns * 1e-9, self._imu_pack, *self._saturation)
+        if status != imu_step.OK:
+            return None
+        self._last_fy = ay
+        return self._compiled_done(stamp, dt_ns, nis_g, nis_a)
+
+    def _compiled_done(self, stamp, dt_ns, nis_g, nis_a) -> UpdateResult:
+        """What a compiled IMU step that fused both inputs leaves to count."""
         if dt_ns > 0:
             self._stamp = stamp
         self._last_imu = stamp

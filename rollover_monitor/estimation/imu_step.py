@@ -16,7 +16,9 @@ resets and explains. So the rare cases keep one implementation, and the common c
 
 ``RollFilter`` calls the IMU step as ``imu_step_into``: the constants packed in one array and the
 state written in place, so the call costs a few arguments, not two dozen, and no new arrays are
-handed back. ``estimate_values`` gives the estimate's derived figures (``RollFilter.state``).
+handed back. The usual sample of an initialised filter, with its readings as the shells give them
+(floats), takes ``imu_values_step``: the readings' checks (finite, below saturation) and the step
+in the one call, with no array built in Python for them. ``estimate_values`` gives the estimate's derived figures (``RollFilter.state``).
 
 A CAN value that passes its gate takes ``scalar_step`` the same way (predict to its stamp, its
 measurement model with the inclinometer's lag or the wheel's slip, gate, update).
@@ -259,6 +261,27 @@ def imu_step_into(x, P, extra, rate_m1, rate_m2, accel_m1, accel_m2, gyro, accel
 
 
 @njit(cache=True)
+def imu_values_step(x, P, extra, rate_m1, rate_m2, accel_m1, accel_m2, gx, gy, gz, ax, ay, az, r_gyro, r_accel,
+                    dt_total, consts, gyro_saturation, accel_saturation):
+    """``imu_step_into`` with the six readings as floats, checked first as ``RollFilter``
+    validates them (finite, below the saturation limits): a reading that fails returns
+    ``FALLBACK`` with nothing written, and the filter's Python path rejects and counts it. The
+    shells' samples carry the readings as floats, so the usual sample needs no array built in
+    Python."""
+    if not (math.isfinite(gx) and math.isfinite(gy) and math.isfinite(gz) and math.isfinite(ax)
+            and math.isfinite(ay) and math.isfinite(az)):
+        return FALLBACK, 0.0, 0.0
+    if max(abs(gx), abs(gy), abs(gz)) >= gyro_saturation or max(abs(ax), abs(ay), abs(az)) >= accel_saturation:
+        return FALLBACK, 0.0, 0.0
+    gyro = np.empty(3)
+    gyro[0], gyro[1], gyro[2] = gx, gy, gz
+    accel = np.empty(3)
+    accel[0], accel[1], accel[2] = ax, ay, az
+    return imu_step_into(x, P, extra, rate_m1, rate_m2, accel_m1, accel_m2, gyro, accel, r_gyro, r_accel,
+                         dt_total, consts)
+
+
+@njit(cache=True)
 def estimate_values(x, P, min_cos):
     """The estimate's derived figures in one call, as ``RollFilter.state`` reports them: (roll,
     pitch, p, q, r, Euler roll rate, v, a, v r, roll std, roll-rate std, pitch std, speed std,
@@ -374,6 +397,8 @@ def warm_up() -> None:
                              0.2, 1.0, 7.8)
     imu_step_into(np.zeros((_N, 1)), np.eye(_N), z3.copy(), z3.copy(), np.ones(3), z3.copy(), np.ones(3), z3,
                   np.array([0.0, 0.0, 9.8]), e3, e3, 0.005, consts)
+    imu_values_step(np.zeros((_N, 1)), np.eye(_N), z3.copy(), z3.copy(), np.ones(3), z3.copy(), np.ones(3), 0.0, 0.0,
+                    0.0, 0.0, 0.0, 9.8, e3, e3, 0.005, consts, 35.0, 160.0)
     estimate_values(np.zeros((_N, 1)), np.eye(_N), 1e-3)
     x = np.zeros((_N, 1))               # the model's parts, as RollFilter calls them from Python
     transition(x, 0.005, 1.0, 1.0, 1e-3)

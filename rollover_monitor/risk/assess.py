@@ -78,6 +78,18 @@ class RiskAssessor:
         self.schedule = PredictionSchedule(self.predictor, int(round(1e9 / prediction_rate_hz)))
         self.confirm = Confirm(warning)
 
+    @property
+    def advice(self) -> SpeedAdvice:
+        """The speed advice's settings (the node may replace them at run time)."""
+        return self._advice
+
+    @advice.setter
+    def advice(self, advice: SpeedAdvice) -> None:
+        self._advice = advice
+        # the tilt the advice keeps in reserve in a turn (_speed)
+        self._allowed = self.tip_angle - math.radians(advice.turn_reserve_deg)
+        self._tan_allowed = math.tan(self._allowed)
+
     @classmethod
     def from_settings(cls, tractor, settings) -> 'RiskAssessor':
         """The assessor of a monitor with these settings (``MonitorSettings``)."""
@@ -126,15 +138,22 @@ class RiskAssessor:
             continuous = bool(continuous)
         ratio = e_rops / self.rating
         margin_deg = math.degrees(margin)
+        levels, confirm = self.levels, self.confirm
         pred = self.schedule.get(stamp_ns, roll, roll_rate, speed, yaw_rate, pitch)
+        decision = None
         if self.schedule.held:
-            held = self.confirm.peek_time_to_pnr(stamp_ns, pred.time_to_pnr_s)
-            if self.levels.peek(stamp_ns, margin_deg, ttr, energy_margin, ratio, held) != self.levels.level:
+            held = confirm.peek_time_to_pnr(stamp_ns, pred.time_to_pnr_s)
+            decision = levels.decide(stamp_ns, margin_deg, ttr, energy_margin, ratio, held)
+            if decision[0] != levels.level:
                 pred = self.schedule.get(stamp_ns, roll, roll_rate, speed, yaw_rate, pitch, fresh=True)
-        ttp = self.confirm.time_to_pnr(stamp_ns, pred.time_to_pnr_s)
+                decision = None
+        ttp = confirm.time_to_pnr(stamp_ns, pred.time_to_pnr_s)
         # The predicted time to the point of no return meets the time-to-rollover thresholds of
-        # CAUTION and WARNING (never DANGER: levels.raw_level).
-        level = self.levels.update(stamp_ns, margin_deg, ttr, energy_margin, ratio, False, pnr_s=ttp)
+        # CAUTION and WARNING (never DANGER: levels.raw_level). A held prediction whose level
+        # stays was decided above on this same time to the PNR.
+        if decision is None or held != ttp:
+            decision = levels.decide(stamp_ns, margin_deg, ttr, energy_margin, ratio, ttp)
+        level = levels.commit(decision)
         reasons = self._reasons(margin_deg, ttr, energy_margin, ratio)
         if ttp <= self.levels.th.caution_ttr_s:
             reasons.append(f'point of no return in {ttp:.2f} s '
@@ -169,13 +188,11 @@ class RiskAssessor:
         elif level == Level.CAUTION:
             vmax = a.max_speed * a.caution_factor
         # Keep the turn's centrifugal tilt within the reserve: g sin(roll) + v r <= g cos(roll) tan(allowed).
-        allowed = self.tip_angle - math.radians(a.turn_reserve_deg)
-        if abs(yaw_rate) > 1e-3 and allowed > 0:
-            # A left turn (yaw rate > 0) pushes towards the right (positive roll) side.
-            for side in (1.0, -1.0):
-                push = side * yaw_rate    # centrifugal push towards `side` per unit speed (v > 0)
-                if push <= 0:
-                    continue
-                room = G * math.cos(roll) * math.tan(allowed) - side * G * math.sin(roll)
-                vmax = min(vmax, max(room, 0.0) / push)
+        if abs(yaw_rate) > 1e-3 and self._allowed > 0:
+            # A left turn (yaw rate > 0) pushes towards the right (positive roll) side: only the
+            # side the turn pushes towards limits the speed.
+            side = 1.0 if yaw_rate > 0 else -1.0
+            push = side * yaw_rate        # centrifugal push towards `side` per unit speed (v > 0)
+            room = G * math.cos(roll) * self._tan_allowed - side * G * math.sin(roll)
+            vmax = min(vmax, max(room, 0.0) / push)
         return max(vmax, 0.0), False

@@ -92,10 +92,21 @@ class LevelMachine:
 
     def update(self, stamp_ns: int, margin_deg: float, ttr_s: float, energy_margin: float,
                rops_ratio: float, fault: bool, pnr_s: float = math.inf) -> Level:
-        level, since, risk = self._decide(stamp_ns, margin_deg, ttr_s, energy_margin, rops_ratio, fault, pnr_s)
+        return self.commit(self._decide(stamp_ns, margin_deg, ttr_s, energy_margin, rops_ratio, fault, pnr_s))
+
+    def decide(self, stamp_ns: int, margin_deg: float, ttr_s: float, energy_margin: float,
+               rops_ratio: float, pnr_s: float = math.inf) -> tuple:
+        """What ``update`` (no fault) would do for these figures, changing nothing: hand it to
+        ``commit`` to do it (a caller that peeked and then updates with the same figures decides
+        once). Its first element is the level."""
+        return self._decide(stamp_ns, margin_deg, ttr_s, energy_margin, rops_ratio, False, pnr_s)
+
+    def commit(self, decision: tuple) -> Level:
+        """Take a decision of ``decide`` (made on this machine's present state) and publish its level."""
+        level = decision[0]
         if level != self.level:
             self.transitions += 1
-        self.level, self.since_ns, self._risk = level, since, risk
+        self.level, self.since_ns, self._risk = decision
         return level
 
     def _decide(self, stamp_ns, margin_deg, ttr_s, energy_margin, rops_ratio, fault, pnr_s):
