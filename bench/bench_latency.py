@@ -156,7 +156,7 @@ def main(argv=None) -> int:
     for bb, lat_state, lat_relay, counts, elapsed in results:
         tag = 'black box on' if bb else 'black box off'
         print(row(f'/imu/data -> /rollover/state, 50 Hz ({tag})', lat_state))
-        print(row(f'/imu/data -> bare rclpy relay Float64 (same run)', lat_relay))
+        print(row('/imu/data -> bare rclpy relay Float64 (same run)', lat_relay))
         d99 = (np.percentile(lat_state, 99) - np.percentile(lat_relay, 99)) / 1e6
         verdicts.append((tag, d99))
     print()

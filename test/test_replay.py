@@ -10,7 +10,7 @@ from rosbags.highlevel import AnyReader
 
 from rollover_monitor import topics
 from rollover_monitor.recordings import bagmsg, synthetic
-from rollover_monitor.recordings.bag import BagReader, BagWriter, parse_remap
+from rollover_monitor.recordings.bag import BagReader, parse_remap
 from rollover_monitor.recordings.errors import MissingTopicError, RemapError
 from rollover_monitor.recordings.replay import replay
 from rollover_monitor.risk.levels import Level

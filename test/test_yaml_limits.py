@@ -19,7 +19,7 @@ DEMO = ROOT / 'bags' / 'demo'
 DEMO_CAN = ROOT / 'bags' / 'demo_can.log'
 
 ALIAS_BOMB = ''.join(
-    [f'l0: &l0 ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]\n']
+    ['l0: &l0 ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]\n']
     + [f'l{i}: &l{i} [' + ','.join([f'*l{i - 1}'] * 9) + ']\n' for i in range(1, 10)])
 
 HOSTILE = {
