@@ -1,7 +1,7 @@
 """Benchmark: replay throughput (messages/s) next to the raw rosbags read + deserialise rate of the
 same bag (the ceiling of any offline replay), and where the replay's time goes.
 
-The ratio is measured in ``--rounds`` rounds (default 3, always odd), each the ceiling then the
+The ratio is measured in ``--rounds`` rounds (default 5, always odd), each the ceiling then the
 replay, one after the other: this VM's speed changes by up to a factor of two, sometimes within
 minutes, so every round's ratio is printed and the median is the figure. The breakdown comes
 from one more replay with every part wrapped in a timer (the wrappers add about a microsecond
@@ -136,7 +136,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--seconds', type=float, default=250.0, help='recording length (200 Hz IMU), default 250 s')
     ap.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
-    ap.add_argument('--rounds', type=int, default=3, help='alternated rounds of ceiling + replay (median), default 3')
+    ap.add_argument('--rounds', type=int, default=5, help='alternated rounds of ceiling + replay (median), default 5')
     ap.add_argument('--writer-process', choices=('auto', 'yes', 'no'), default='auto',
                     help='output bag in a helper process: auto (the replay\'s default), yes, no')
     args = ap.parse_args(argv)
