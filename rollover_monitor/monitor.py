@@ -129,6 +129,8 @@ class Monitor:
         self.expected_hz = {'imu': pol.imu_rate_hz, 'speed': pol.can_rate_hz, 'slope': pol.can_rate_hz}
         self._timeout_ns = {k: int(round(v * 1e9)) for k, v in self.timeouts.items()}
         self._hold_ns = int(round(pol.recovery_hold_s * 1e9))
+        # (state, timeout) of each required input: the usual step finds them all valid at once
+        self._required_states = tuple((self.inputs[n], self._timeout_ns[n]) for n in self._required_inputs)
         self._window_ns = int(round(pol.stamp_window_s * 1e9))
         self.last: MonitorOutput | None = None
         self.clock_ns: int | None = None
@@ -334,6 +336,16 @@ class Monitor:
         return [(n, w) for n in INPUTS if (w := self._absent(n, now_ns))]
 
     def fault_reason(self, now_ns: int) -> str:
+        """'' when every required input is valid at `now_ns` and the estimator initialised, else
+        why not (the reasons ``_absent`` gives, joined)."""
+        hold = self._hold_ns
+        for st, timeout in self._required_states:      # the usual step: all valid, no text built
+            last = st.last_valid_ns
+            if last is None or now_ns - last > timeout or now_ns - st.valid_since_ns < hold:
+                break
+        else:
+            if self.filter.initialised:
+                return ''
         missing = [w for n in self._required_inputs if (w := self._absent(n, now_ns))]
         if not self.filter.initialised:
             missing.append('estimator not initialised')

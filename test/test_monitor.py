@@ -207,3 +207,27 @@ def test_a_tick_keeps_the_last_figures_while_inputs_are_valid():
     assert ticked.risk is out.risk and ticked.estimate is out.estimate
     assert ticked.clock_ns == last + 20 * MS
     assert m.tick(last + 101 * MS).level == Level.SENSOR_FAULT
+
+
+def test_fault_reason_is_every_required_input_absence_joined():
+    """The fault text at every step of a drive with silences and recoveries of the IMU and of the
+    speed (both required) is the inputs' own reasons joined, and '' exactly when the level may
+    leave SENSOR_FAULT: all required inputs valid and the estimator initialised."""
+    m = make(**{'inputs.require_speed': True})
+    seen = set()
+    for i in range(1200):
+        s = i * 5 * MS
+        imu_silent = 300 <= i < 360
+        speed_silent = 700 <= i < 800
+        if not imu_silent:
+            m.update_imu(imu(s))
+        if i % 10 == 0 and not speed_silent:
+            m.update_measurement(ScalarMeasurement(s, 'speed', 1.0))
+        m.tick(s)
+        why = m.fault_reason(s)
+        joined = [w for n in ('imu', 'speed') if (w := m._absent(n, s))]
+        if not m.filter.initialised:
+            joined.append('estimator not initialised')
+        assert why == '; '.join(joined)
+        seen.add(why.split(' ')[0] + (' ' + why.split(' ')[1] if why else ''))
+    assert {'', 'imu silent', 'imu recovering:', 'speed silent', 'speed recovering:'} <= seen, seen

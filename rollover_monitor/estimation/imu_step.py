@@ -18,7 +18,8 @@ resets and explains. So the rare cases keep one implementation, and the common c
 state written in place, so the call costs a few arguments, not two dozen, and no new arrays are
 handed back. The usual sample of an initialised filter, with its readings as the shells give them
 (floats), takes ``imu_values_step``: the readings' checks (finite, below saturation) and the step
-in the one call, with no array built in Python for them. ``estimate_values`` gives the estimate's derived figures (``RollFilter.state``).
+in the one call, with no array built in Python for them. ``estimate_values`` gives the
+estimate's derived figures (``RollFilter.state``).
 
 A CAN value that passes its gate takes ``scalar_step`` the same way (predict to its stamp, its
 measurement model with the inclinometer's lag or the wheel's slip, gate, update).

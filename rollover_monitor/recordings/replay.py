@@ -488,7 +488,8 @@ class Replayer:
         self.writer.write(m.topic, m.msgtype, m.log_ns, m.raw, m.info)
         if self.blackbox is not None:
             self.blackbox.add(m.topic, m.msgtype, m.log_ns, m.raw)
-        stamp = bagmsg.header_stamp_ns(m.raw)
+        # the header stamp (an IMU message read from its bytes carries it already)
+        stamp = imu_fields[0] if imu_fields is not None else bagmsg.header_stamp_ns(m.raw)
         self._order(tc, m.topic, key if stamp is None else stamp)
         tc.messages += 1
         if imu_fields is not None:
