@@ -315,9 +315,17 @@ class Monitor:
                     st.missed += int(round(periods)) - 1
             st.last_stamp_ns = stamp
 
+    def _valid(self, st, timeout_ns, now) -> bool:
+        """The rule of a valid input: a valid sample within its timeout, in an unbroken run of
+        valid data at least ``recovery_hold_s`` long."""
+        last = st.last_valid_ns
+        return last is not None and now - last <= timeout_ns and now - st.valid_since_ns >= self._hold_ns
+
     def _absent(self, name, now) -> str:
         """'' when input `name` is valid at `now`, else why not."""
         st = self.inputs[name]
+        if self._valid(st, self._timeout_ns[name], now):
+            return ''
         if st.last_valid_ns is None:
             if st.reasons and st.received:
                 top = max(st.reasons, key=st.reasons.get)
@@ -327,9 +335,7 @@ class Monitor:
         if age > self._timeout_ns[name]:
             return f'{name} silent {age * 1e-9:.2f} s'
         valid_for = now - st.valid_since_ns
-        if valid_for < self._hold_ns:
-            return f'{name} recovering: valid for {valid_for * 1e-9:.2f} s of {self._hold_ns * 1e-9:g} s'
-        return ''
+        return f'{name} recovering: valid for {valid_for * 1e-9:.2f} s of {self._hold_ns * 1e-9:g} s'
 
     def stale_inputs(self, now_ns: int) -> list:
         """(name, why) of the inputs not valid at `now_ns` (silent, never received, recovering)."""
@@ -338,10 +344,9 @@ class Monitor:
     def fault_reason(self, now_ns: int) -> str:
         """'' when every required input is valid at `now_ns` and the estimator initialised, else
         why not (the reasons ``_absent`` gives, joined)."""
-        hold = self._hold_ns
+        valid = self._valid
         for st, timeout in self._required_states:      # the usual step: all valid, no text built
-            last = st.last_valid_ns
-            if last is None or now_ns - last > timeout or now_ns - st.valid_since_ns < hold:
+            if not valid(st, timeout, now_ns):
                 break
         else:
             if self.filter.initialised:

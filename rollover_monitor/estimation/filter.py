@@ -444,7 +444,7 @@ class RollFilter:
 
     def update_imu(self, sample: ImuSample) -> UpdateResult:
         """Validate, (re)initialise or predict to ``sample.stamp_ns``, fuse gyro and accel."""
-        if self._initialised and self.compiled_step and type(sample) is ImuSample:
+        if self._initialised and self.compiled_step and not self.reference_update and type(sample) is ImuSample:
             done = self._values_step(sample)
             if done is not None:
                 return done
@@ -537,14 +537,12 @@ class RollFilter:
         """The usual sample in one compiled call (imu_step.py): both inputs fused, nothing to
         count but acceptances. None when the sample needs the Python path (a gate, a fault,
         noise statistics not yet started); then nothing has changed."""
-        cfg, adaptive = self._cfg, self._adaptive
-        rate_on, accel_on = cfg.rate_adaptive_tau_s > 0.0, cfg.accel_adaptive_tau_s > 0.0
-        if (rate_on and 'rate' not in adaptive) or (accel_on and 'accel' not in adaptive):
+        stats = self._step_stats()
+        if stats is None:
             return None
         if not (gyro.flags.c_contiguous and accel.flags.c_contiguous):
             return None                    # a strided view would need another compiled version
-        rm1, rm2 = adaptive['rate'] if rate_on else (self._no_stats, self._no_stats)
-        am1, am2 = adaptive['accel'] if accel_on else (self._no_stats, self._no_stats)
+        rm1, rm2, am1, am2 = stats
         ekf = self._ekf
         status, nis_g, nis_a = imu_step.imu_step_into(ekf.x, ekf.P, self._rate_psd_extra, rm1, rm2, am1, am2, gyro,
                                                       accel, r_gyro, r_accel, dt_ns * 1e-9, self._imu_pack)
@@ -560,7 +558,7 @@ class RollFilter:
         compiled call declines (an invalid reading, a gate, a fault); then nothing has changed
         and the full path takes the sample: it validates, counts and explains as before."""
         stamp, gyro, accel = sample.stamp_ns, sample.gyro, sample.accel
-        if type(stamp) is not int or type(gyro) is not list or type(accel) is not list or self.reference_update:
+        if type(stamp) is not int or type(gyro) is not list or type(accel) is not list:
             return None
         memo = self._noise_memo
         if memo is None or sample.gyro_cov is not memo[0] or sample.accel_cov is not memo[1] or not self._rot_identity:
@@ -577,14 +575,10 @@ class RollFilter:
         if stamp < 0 or (last is not None and stamp <= last):
             return None
         dt_ns = stamp - self._stamp
-        if dt_ns > self._max_gap_ns:
+        stats = self._step_stats()
+        if dt_ns > self._max_gap_ns or stats is None:
             return None
-        cfg, adaptive = self._cfg, self._adaptive
-        rate_on, accel_on = cfg.rate_adaptive_tau_s > 0.0, cfg.accel_adaptive_tau_s > 0.0
-        if (rate_on and 'rate' not in adaptive) or (accel_on and 'accel' not in adaptive):
-            return None
-        rm1, rm2 = adaptive['rate'] if rate_on else (self._no_stats, self._no_stats)
-        am1, am2 = adaptive['accel'] if accel_on else (self._no_stats, self._no_stats)
+        rm1, rm2, am1, am2 = stats
         ekf = self._ekf
         status, nis_g, nis_a = imu_step.imu_values_step(
             ekf.x, ekf.P, self._rate_psd_extra, rm1, rm2, am1, am2, gx, gy, gz, ax, ay, az, r_gyro, r_accel,
@@ -593,6 +587,18 @@ class RollFilter:
             return None
         self._last_fy = ay
         return self._compiled_done(stamp, dt_ns, nis_g, nis_a)
+
+    def _step_stats(self) -> Optional[tuple]:
+        """(rate mean, rate mean square, accel mean, accel mean square) the compiled IMU step
+        updates (a shared array of zeros for a statistic switched off), or None while a statistic
+        it adapts has not started (the Python path starts it)."""
+        cfg, adaptive = self._cfg, self._adaptive
+        rate_on, accel_on = cfg.rate_adaptive_tau_s > 0.0, cfg.accel_adaptive_tau_s > 0.0
+        if (rate_on and 'rate' not in adaptive) or (accel_on and 'accel' not in adaptive):
+            return None
+        rm1, rm2 = adaptive['rate'] if rate_on else (self._no_stats, self._no_stats)
+        am1, am2 = adaptive['accel'] if accel_on else (self._no_stats, self._no_stats)
+        return rm1, rm2, am1, am2
 
     def _compiled_done(self, stamp, dt_ns, nis_g, nis_a) -> UpdateResult:
         """What a compiled IMU step that fused both inputs leaves to count."""

@@ -88,7 +88,7 @@ class LevelMachine:
     def peek(self, stamp_ns: int, margin_deg: float, ttr_s: float, energy_margin: float,
              rops_ratio: float, pnr_s: float = math.inf) -> Level:
         """The level ``update`` would publish for these figures, without changing any state."""
-        return self._decide(stamp_ns, margin_deg, ttr_s, energy_margin, rops_ratio, False, pnr_s)[0]
+        return self.decide(stamp_ns, margin_deg, ttr_s, energy_margin, rops_ratio, pnr_s)[0]
 
     def update(self, stamp_ns: int, margin_deg: float, ttr_s: float, energy_margin: float,
                rops_ratio: float, fault: bool, pnr_s: float = math.inf) -> Level:
