@@ -15,11 +15,13 @@ level and stop on change, diagnostics, report plots, summary), timed end to end.
 
 Its parts are timed by wrapping the functions that do them. From ``WRITER_PROCESS_MIN_MESSAGES``
 messages (the default bag has more) the replay writes the output bag and draws the report in a
-helper process (two of the six figures, about half of the drawing, in a child it forks), which
-wrappers here cannot see: the replay's process then shows what it spends queueing records for
-the helper (pickling, the pipe) and waiting for it at the end, and the helper's own figures (its
-CPU seconds, the wall seconds of its writes, its close and its report; ``ReplayResult.helper``)
-are listed apart, beside the replay's time, not inside it. The CPU ratio counts the CPU seconds
+helper process (two of the six figures, about half of the drawing, in a child it forks), and the
+helper also reads the input bag (in a thread, sending the replay the decoded events without the
+bytes), which wrappers here cannot see: the replay's process then shows what it spends queueing
+records for the helper (pickling, the pipe) and waiting for it at the end, the rest of it is
+receiving the events, the conversions and the loop, and the helper's own figures (its CPU
+seconds, the wall seconds of its reading thread (paced by the replay), its writes, its close and
+its report; ``ReplayResult.helper``) are listed apart, beside the replay's time, not inside it. The CPU ratio counts the CPU seconds
 of the replay's process, the helper's and its figure child's.
 
 Last, the cost of reading one IMU message both ways over every IMU message of the bag: straight
@@ -241,11 +243,15 @@ def main(argv=None) -> int:
             per = f'{t / n_imu * 1e6:7.1f} us per IMU message' if per_imu else ''
             print(f'  {label:<52} {t:7.2f} s  {100 * t / t_replay:5.1f} %  {per}')
         rest = t_replay - accounted
-        print(f'  {"read + deserialise + conversions + loop":<52} {rest:7.2f} s  {100 * rest / t_replay:5.1f} %  '
+        label = ('events from the helper + conversions + loop' if helper and 'read_s' in helper
+                 else 'read + deserialise + conversions + loop')
+        print(f'  {label:<52} {rest:7.2f} s  {100 * rest / t_replay:5.1f} %  '
               f'{rest / n_imu * 1e6:7.1f} us per IMU message')
         if helper:
             print(f'helper process ({helper["start_method"]}; beside the replay, in parallel): '
                   f'{helper["cpu_s"]:.2f} CPU s, {helper["records"]:,} records')
+            if 'read_s' in helper:
+                print(f'  {"reading the bag (a thread, paced by the replay)":<52} {helper["read_s"]:7.2f} s  wall')
             for label, t in (('output bag: write (inputs + outputs)', helper['write_s']),
                              ('output bag: close', helper['close_s']),
                              (f'report plots ({len(helper["report"])} figures, '

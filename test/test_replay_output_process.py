@@ -1,77 +1,47 @@
 """Replay with its output side in a helper process (recordings.output_process): every output file
-byte-identical to the in-process writer's, with either start method; the helper's failures
+byte-identical to the in-process writer's, with either start method, with the bag read here (the
+black box on) or in the helper; the helper's failures
 (disk full, killed, bag directory removed) raised in the replay's process, naming the cause, with
 no process left behind; data a bag cannot store stops both paths at the same message."""
 import errno
-import multiprocessing
 import os
 import shutil
 import signal
 from pathlib import Path
 
 import pytest
-from rosbags.highlevel import AnyReader
 
 from rollover_monitor import topics
 from rollover_monitor.plots import report_files
-from rollover_monitor.recordings import bagmsg, output_process, synthetic
+from rollover_monitor.recordings import output_process, synthetic
 from rollover_monitor.recordings import replay as replay_mod
 from rollover_monitor.recordings.bag import BagWriter
 from rollover_monitor.recordings.errors import DamagedRecordingError
 from rollover_monitor.recordings.output_process import OutputProcessError
 from rollover_monitor.recordings.replay import replay
 
+from bag_files import files, no_helper_left, read_all  # noqa: I100 - the tests' own helpers
+
 T0 = synthetic.T0_NS
-HITCH_DEF = 'float64 height\nbool raised\n'
 
 
 @pytest.fixture(scope='module')
-def module_tractor():
-    from rollover_monitor.paths import default_tractor_file
-    from rollover_monitor.tractor import load_tractor
-    return load_tractor(default_tractor_file())
-
-
-@pytest.fixture(scope='module')
-def bag(tmp_path_factory):
-    """The tip (DANGER: black boxes), plus a passed-through topic of a known type, one of a type
-    the typestore does not know (its definition travels with its TopicInfo) and a recorded output."""
-    msgs = synthetic.tip_messages(12.0)
-    for i in range(6):
-        msgs.append(('/operator/note', 'std_msgs/msg/String', T0 + i * 1_000_000_000 + 500_000, {'data': f'note {i}'}))
-    for i in range(12):
-        msgs.append(('/hitch', 'tractor_msgs/msg/Hitch', T0 + i * 700_000_000 + 100_000,
-                     {'height': 0.1 * i, 'raised': bool(i % 2)}))
-    for i in range(3):
-        msgs.append((topics.LEVEL, 'std_msgs/msg/UInt8', T0 + i * 1_000_000_000, {'data': 0}))
-    msgs.sort(key=lambda m: m[2])
-    base = tmp_path_factory.mktemp('op')
-    return synthetic.write_bag(base / 'bag', msgs, extra_types={'tractor_msgs/msg/Hitch': HITCH_DEF})
-
-
-def read_all(bag_dir):
-    with AnyReader([Path(bag_dir)], default_typestore=bagmsg.typestore()) as r:
-        conns = sorted((c.topic, c.msgtype, c.msgdef.data, c.digest, str(c.ext)) for c in r.connections)
-        return conns, [(c.topic, c.msgtype, t, bytes(raw)) for c, t, raw in r.messages()]
-
-
-def files(out: Path) -> dict:
-    return {p.relative_to(out).as_posix(): p.read_bytes() for p in sorted(out.rglob('*')) if p.is_file()}
-
-
-def no_helper_left():
-    return multiprocessing.active_children() == []
+def bag(mixed_bag):
+    return mixed_bag
 
 
 @pytest.mark.parametrize('method', ['fork', 'forkserver'])
-def test_helper_process_writes_the_same_bytes(bag, module_tractor, tmp_path, monkeypatch, method):
+@pytest.mark.parametrize('blackbox', [True, False], ids=['black box: read here', 'read in the helper'])
+def test_helper_process_writes_the_same_bytes(bag, module_tractor, tmp_path, monkeypatch, method, blackbox):
     monkeypatch.setattr(output_process, 'CHUNK_RECORDS', 97)          # many chunks, uneven
+    monkeypatch.setattr(output_process, 'CHUNK_EVENTS', 41)
     monkeypatch.setattr(output_process, 'start_method', lambda: method)
-    kw = dict(tractor=module_tractor, blackbox=True, names={'bag': 'op'})
+    kw = dict(tractor=module_tractor, blackbox=blackbox, names={'bag': 'op'})
     a = replay(bag, tmp_path / 'here', writer_process=False, **kw)
     b = replay(bag, tmp_path / 'helper', writer_process=True, **kw)
     assert no_helper_left()
     assert a.helper is None
+    assert ('read_s' in b.helper) is not blackbox       # the black box keeps the bytes: the bag is read here
     assert b.helper['start_method'] == method and b.helper['report'] == list(report_files.FIGURE_NAMES)
     assert b.helper['report_forked'] == list(output_process.FORKED_FIGURES)
     conns_a, msgs_a = read_all(tmp_path / 'here' / 'output_bag')
@@ -79,7 +49,7 @@ def test_helper_process_writes_the_same_bytes(bag, module_tractor, tmp_path, mon
     assert conns_a == conns_b and msgs_a == msgs_b
     assert b.helper['records'] == len(msgs_b)
     assert {'/hitch', '/operator/note', '/recorded' + topics.LEVEL, topics.STATE} <= {c[0] for c in conns_b}
-    assert a.summary['blackbox'] and a.summary == b.summary
+    assert bool(a.summary['blackbox']) is blackbox and a.summary == b.summary
     fa, fb = files(tmp_path / 'here'), files(tmp_path / 'helper')
     assert sorted(fa) == sorted(fb)
     assert {'summary.json', 'summary.txt', 'report/overview.png', 'report/levels.png'} <= set(fa)

@@ -38,6 +38,20 @@ about 0.5 s in which the replay may fill the pipe and wait). As for any program 
 
 The replay's process blocks on the helper only when the pipe is full (its buffer is raised to
 ``PIPE_BYTES``, about three chunks) and at the end.
+
+Reading the bag in the helper (``source``, a :class:`BagSource`): the helper also reads the
+input bag, in a thread of its own (``_Reader``), and sends the replay its events in chunks through
+a third pipe (:meth:`OutputProcess.events`): ``bag_events.decoded_events`` of the bag, with each
+message's bytes left out (``BagMessage`` with ``raw`` and ``info`` None). It keeps the bytes, and
+the replay keeps a message in the output bag with :meth:`OutputProcess.copy` (a record
+``(topic, msgtype, bag time, None)``) where it would write it: the helper writes the message it read
+next, so the writes are the same calls in the same order and the bag is byte-identical. The
+replay's process then never reads, parses or pickles the recording's bytes. The end of the bag
+comes as a last chunk: the end, the ``DamagedRecordingError`` the reader raised (rebuilt here with
+its figures) or what else stopped the reading (``bag_events.ReadFailure``, named as raised), so
+the replay stops at the same message either way. No deadlock: the replay only ever waits for
+events (which the reader thread sends regardless of the writes) or for room for its records
+(which the helper's main thread takes regardless of the reader).
 """
 from __future__ import annotations
 
@@ -51,10 +65,16 @@ import time
 from pathlib import Path
 from types import SimpleNamespace
 
-from rollover_monitor.recordings.bag import BagWriter, bag_time
-from rollover_monitor.recordings.errors import BagWriteError
+from collections import deque
+from typing import NamedTuple
+
+from rollover_monitor.recordings.bag import BagMessage, BagReader, BagWriter, bag_time
+from rollover_monitor.recordings.collector import raise_young_threshold
+from rollover_monitor.recordings.bag_events import ReadFailure, bag_events, decoded_events
+from rollover_monitor.recordings.errors import BagWriteError, DamagedRecordingError
 
 CHUNK_RECORDS = 1024          # ~0.35 MB of IMU records: per-record pipe cost about 1 us
+CHUNK_EVENTS = 512            # ~0.14 MB of input events read in the helper
 PIPE_BYTES = 1 << 20          # Linux pipe buffer asked for (the unprivileged maximum by default)
 JOIN_TIMEOUT_S = 10.0
 #: the report figures the helper draws in a forked child while it draws the other four: two of
@@ -68,6 +88,15 @@ _FINISH = 'finish'
 class OutputProcessError(BagWriteError):
     """The helper process that writes the output bag (and draws the report) failed; the message
     names its cause."""
+
+
+class BagSource(NamedTuple):
+    """The input bag the helper reads (``BagReader(path, remap)``); `imu_bytes`: IMU messages may
+    be read from their bytes (``BagReader.decodes_like_default``)."""
+
+    path: str
+    remap: dict
+    imu_bytes: bool
 
 
 def start_method() -> str:
@@ -90,7 +119,7 @@ def _widen(conn) -> None:
 class OutputProcess:
     """A ``BagWriter`` in a helper process (see the module docstring)."""
 
-    def __init__(self, path, storage: str = 'mcap', method: str | None = None):
+    def __init__(self, path, storage: str = 'mcap', method: str | None = None, source: BagSource | None = None):
         self.path = Path(path)
         self.storage = storage
         self.method = method or start_method()
@@ -98,11 +127,17 @@ class OutputProcess:
         data_r, data_w = ctx.Pipe(duplex=False)
         result_r, result_w = ctx.Pipe(duplex=False)
         _widen(data_w)
+        events_r = events_w = None
+        if source is not None:
+            events_r, events_w = ctx.Pipe(duplex=False)
+            _widen(events_w)
         # A forked child inherits every descriptor: it closes this side's ends first, or it would
         # never see the end of the data pipe if this process died.
-        ours = (data_w, result_r) if self.method == 'fork' else ()
-        self._proc = ctx.Process(target=_helper, args=(data_r, result_w, ours, str(self.path), storage),
+        ours = tuple(c for c in (data_w, result_r, events_r) if c is not None) if self.method == 'fork' else ()
+        self._proc = ctx.Process(target=_helper, args=(data_r, result_w, ours, str(self.path), storage,
+                                                       events_w, source),
                                  name='replay-output', daemon=True)
+        self._events = events_r
         self._buf: list = []
         self._keys: set = set()
         self._data = data_w
@@ -114,11 +149,14 @@ class OutputProcess:
         try:
             self._proc.start()
         except BaseException:
-            for c in (data_r, data_w, result_r, result_w):
-                c.close()
+            for c in (data_r, data_w, result_r, result_w, events_r, events_w):
+                if c is not None:
+                    c.close()
             raise
         data_r.close()
         result_w.close()
+        if events_w is not None:
+            events_w.close()
 
     # ------------------------------------------------------------ BagWriter's interface
     def write(self, topic: str, msgtype: str, stamp_ns: int, raw, info=None) -> None:
@@ -131,11 +169,41 @@ class OutputProcess:
         if len(buf) >= CHUNK_RECORDS:
             self._send_records()
 
+    def copy(self, topic: str, msgtype: str, stamp_ns: int) -> None:
+        """Keep the next message the helper read (``source``) in the bag as `topic`, at `stamp_ns`,
+        where ``write`` would write it (the helper makes its connection, from the bag's definition)."""
+        buf = self._buf
+        self._keys.add((topic, msgtype))
+        buf.append((topic, msgtype, bag_time(self.path, self.storage, topic, stamp_ns), None))
+        if len(buf) >= CHUNK_RECORDS:
+            self._send_records()
+
+    def events(self):
+        """The input bag's events, as the helper reads them (``source``; see the module docstring)."""
+        loads, recv = pickle.loads, self._events.recv_bytes
+        while True:
+            try:
+                chunk = loads(recv())
+            except (EOFError, OSError):
+                self._fail(self._receive())
+            if type(chunk) is list:
+                yield from chunk
+                continue
+            tag = chunk[0]
+            if tag == 'end':
+                return
+            if tag == 'damaged':
+                _tag, message, path, read, offset = chunk
+                raise DamagedRecordingError(message, path=path, messages_read=read, offset=offset)
+            raise ReadFailure(chunk[1], chunk[2])
+
     def close(self) -> None:
         """Send what is queued and tell the helper to close the bag (does not wait for it)."""
         if self.closed:
             return
         self.closed = True
+        if self._events is not None:
+            self._events.close()           # events not taken (a replay stopped early): the reader stops
         if self._buf:
             self._send_records()
         self._send((_CLOSE,))
@@ -179,8 +247,9 @@ class OutputProcess:
             if p.is_alive():
                 p.kill()
                 p.join()
-        for c in (self._data, self._result):
-            c.close()
+        for c in (self._data, self._result, self._events):
+            if c is not None:
+                c.close()
 
     # ------------------------------------------------------------ internals
     def _send_records(self):
@@ -315,10 +384,57 @@ def _draw(report) -> tuple:
     return names, forked, usage.ru_utime + usage.ru_stime
 
 
-def _helper(data, result, ours, path, storage):
-    """The helper process: the BagWriter, then its report figures; one answer at the end (or at the
-    first failure, after which it reads and drops what comes until the pipe closes)."""
+class _Reader(threading.Thread):
+    """Reads the input bag in the helper (``BagSource``): its events go to the replay in chunks,
+    each message's bytes wait in `pending` until the replay keeps it (``OutputProcess.copy``)."""
+
+    def __init__(self, source: BagSource, events, pending: deque):
+        super().__init__(name='replay-input', daemon=True)
+        self.source, self.conn, self.pending = source, events, pending
+        self.read_s = 0.0
+
+    def run(self):
+        t0 = time.perf_counter()
+        send = self.conn.send_bytes
+        dumps, proto = pickle.dumps, pickle.HIGHEST_PROTOCOL
+        keep = self.pending.append
+        chunk = []
+        end = ('end',)
+        reader = None
+        try:
+            try:
+                src = self.source
+                reader = BagReader(src.path, src.remap)
+                for key, order, seq, kind, m, extra in decoded_events(bag_events(reader.messages(), False, src.imu_bytes),
+                                                                       reader.deserialize):
+                    keep(m)
+                    chunk.append((key, order, seq, kind, BagMessage(m.topic, m.msgtype, m.log_ns, None, None), extra))
+                    if len(chunk) >= CHUNK_EVENTS:
+                        send(dumps(chunk, proto))
+                        chunk = []
+            except DamagedRecordingError as exc:
+                end = ('damaged', str(exc), exc.path, exc.messages_read, exc.offset)
+            except Exception as exc:  # noqa: BLE001 - corrupt data: the replay stops there, as in its own process
+                end = ('failed', getattr(exc, 'type_name', type(exc).__name__), str(exc))
+            finally:
+                if reader is not None:
+                    reader.close()
+            if chunk:
+                send(dumps(chunk, proto))
+            send(dumps(end, proto))
+        except OSError:          # the replay stopped taking events (it ended early): nothing to tell
+            pass
+        finally:
+            self.conn.close()
+            self.read_s = time.perf_counter() - t0
+
+
+def _helper(data, result, ours, path, storage, events=None, source=None):
+    """The helper process: the BagWriter (and, with a `source`, the reader of the input bag), then
+    its report figures; one answer at the end (or at the first failure, after which it reads and
+    drops what comes until the pipe closes)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)        # Ctrl-C is the replay's: it stops this process
+    raise_young_threshold()                              # as in the replay's process
     for c in ours:
         c.close()
     perf = time.perf_counter
@@ -327,12 +443,17 @@ def _helper(data, result, ours, path, storage):
     phase = 'creating the bag'
     n = 0
     preload = _Preload()
+    pending = deque()
+    reader = None if source is None else _Reader(source, events, pending)
     try:
         writer = BagWriter(path, storage)
+        if reader is not None:
+            reader.start()
         preload.start()
         write, connect = writer.write, writer.connect
         loads = pickle.loads
         recv = data.recv_bytes
+        take = pending.popleft
         phase = 'writing'
         while True:
             msg = loads(recv())
@@ -342,13 +463,24 @@ def _helper(data, result, ours, path, storage):
             for topic, msgtype, stamp, raw in msg:
                 if stamp is None:
                     connect(topic, msgtype, raw)
+                    continue
+                if raw is None:                      # a message this process read: the next one
+                    m = take()
+                    if m.msgtype != msgtype:
+                        raise RuntimeError(f'copy out of step: {topic} ({msgtype}) asked, {m.topic} ({m.msgtype}) read')
+                    write(topic, msgtype, stamp, m.raw, m.info)
                 else:
                     write(topic, msgtype, stamp, raw)
-                    n += 1
+                n += 1
             stats['write_s'] += perf() - t0
             stats['records'] = n
         if msg[0] != _CLOSE:
             raise RuntimeError(f'unexpected message {msg[0]!r} before the bag was closed')
+        if reader is not None:
+            # ended: every event sent, or the replay closed its end of the events (the figures
+            # below fork, which wants no other thread running here)
+            reader.join(JOIN_TIMEOUT_S)
+            stats['read_s'] = reader.read_s
         phase = 'closing the bag'
         t0 = perf()
         writer.close()

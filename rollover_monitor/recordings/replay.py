@@ -42,6 +42,15 @@ so this process never loads matplotlib and only waits at the end. The monitor, t
 black box and the summary stay in this process. Below the threshold (the test suite's small
 bags) a process would cost more than it saves.
 
+The helper also reads the bag (``read_in_helper``; not with a CAN log, which is merged here, nor
+with the black box, which keeps the recording's bytes): it sends the events of
+``bag_events.decoded_events`` without the messages' bytes, and ``_copy`` keeps a message in the
+output bag by naming it (``OutputProcess.copy``); the helper writes the bytes it read. The events
+are the same either way (decoded by ``bag_events.decode_input``), so are the writes, and the
+reading stops at the same message (a ``DamagedRecordingError`` or a ``bag_events.ReadFailure``
+travels as the events' end). The garbage collector runs less often while a replay runs
+(``collector.fewer_collections``).
+
 What a failure of the helper means: a message whose bag time no bag can store (a corrupt CAN-log
 stamp) is refused in this process, before it is queued, by the check ``BagWriter.write`` makes
 (``bag.bag_time``), so a corrupt input stops the replay at the same message with the same
@@ -70,10 +79,11 @@ from rollover_monitor.pipeline import Pipeline
 from rollover_monitor.plots.report_files import report_paths
 from rollover_monitor.recordings import bagmsg
 from rollover_monitor.recordings.bag import BagReader, BagWriter, remove_bag
-from rollover_monitor.recordings.bag_events import bag_events
+from rollover_monitor.recordings.bag_events import ReadFailure, bag_events, decoded_events
 from rollover_monitor.recordings.blackbox import BlackBox
+from rollover_monitor.recordings.collector import fewer_collections
 from rollover_monitor.recordings.errors import DamagedRecordingError, MissingTopicError, RecordingError, TopicTypeError
-from rollover_monitor.recordings.output_process import OutputProcess, OutputProcessError
+from rollover_monitor.recordings.output_process import BagSource, OutputProcess, OutputProcessError
 from rollover_monitor.recordings.schedule import tick_period_s
 from rollover_monitor.recordings.summary import build_summary, write_summary
 from rollover_monitor.settings import build_settings, defaults
@@ -243,6 +253,10 @@ class Replayer:
 
     # ------------------------------------------------------------ main
     def run(self, bag_path, out_dir, can_frames=None, can_name=None) -> ReplayResult:
+        with fewer_collections():
+            return self._run_all(bag_path, out_dir, can_frames, can_name)
+
+    def _run_all(self, bag_path, out_dir, can_frames, can_name) -> ReplayResult:
         wall0 = time.perf_counter()
         out_dir = Path(out_dir)
         reader = BagReader(bag_path, self.remap)
@@ -276,8 +290,13 @@ class Replayer:
         if use_helper is None:
             n = reader.message_count
             use_helper = n is not None and n >= WRITER_PROCESS_MIN_MESSAGES
+        # The helper reads the bag too, unless a CAN log is merged in or the black box keeps
+        # the recording's bytes here.
+        self.read_in_helper = bool(use_helper and not can_log and not self.use_blackbox)
+        self.imu_bytes = reader.decodes_like_default(topics.INPUT_TOPICS[topics.IMU])    # the bag's own IMU type: rosbags
+        source = BagSource(str(bag_path), self.remap, self.imu_bytes) if self.read_in_helper else None
         # before any thread of this run (black box, progress bar) starts: see output_process.start_method
-        self.writer = (OutputProcess(out_dir / 'output_bag', self.storage) if use_helper
+        self.writer = (OutputProcess(out_dir / 'output_bag', self.storage, source=source) if use_helper
                        else BagWriter(out_dir / 'output_bag', self.storage))
         try:
             return self._run(reader, bag_path, out_dir, can_log, can_frames, can_name, decoder, wall0)
@@ -291,8 +310,10 @@ class Replayer:
             self.blackbox = BlackBox(float(self.values.get('blackbox.pre_s', 10.0)),
                                      float(self.values.get('blackbox.post_s', 5.0)), out_dir / 'blackbox',
                                      storage=self.storage)
-        imu_bytes = reader.decodes_like_default(topics.INPUT_TOPICS[topics.IMU])    # the bag's own IMU type: rosbags
-        streams = [bag_events(reader.messages(), can_log, imu_bytes)]
+        if self.read_in_helper:
+            streams = [self.writer.events()]
+        else:
+            streams = [decoded_events(bag_events(reader.messages(), can_log, self.imu_bytes), reader.deserialize)]
         if can_log:
             streams.append(self._can_events(can_frames, decoder))
             for t in (topics.CAN_SLOPE, topics.CAN_WHEEL_SPEED, topics.CAN_GROUND_SPEED):
@@ -327,7 +348,7 @@ class Replayer:
                 elif kind is None:
                     self._pass_through(item)
                 else:
-                    self._bag_input(kind, key, item, extra, reader)
+                    self._bag_input(kind, key, item, extra)
                 self.messages += 1
                 if bar is not None:
                     pending += 1
@@ -344,7 +365,7 @@ class Replayer:
             # everything done so far.
             error = DamagedRecordingError(
                 f'{reader.path}: corrupt data after {self.messages} messages '
-                f'({type(exc).__name__}: {exc}); replayed up to there', path=reader.path,
+                f'({getattr(exc, "type_name", type(exc).__name__)}: {exc}); replayed up to there', path=reader.path,
                 messages_read=self.messages)
         finally:
             if bar is not None:
@@ -483,29 +504,38 @@ class Replayer:
         except (TypeError, ValueError, IndexError):
             pass
 
-    def _bag_input(self, kind, key, m, imu_fields, reader):
-        tc = self.counts[m.topic]
-        self.writer.write(m.topic, m.msgtype, m.log_ns, m.raw, m.info)
+    def _copy(self, name, m, with_definition=False):
+        """Keep a bag message in the output bag (and the black box, with its type's definition
+        for a passed-through topic) under `name`."""
+        if self.read_in_helper:
+            self.writer.copy(name, m.msgtype, m.log_ns)     # the helper read it and holds its bytes
+            return
+        self.writer.write(name, m.msgtype, m.log_ns, m.raw, m.info)
         if self.blackbox is not None:
-            self.blackbox.add(m.topic, m.msgtype, m.log_ns, m.raw)
-        # the header stamp (an IMU message read from its bytes carries it already)
-        stamp = imu_fields[0] if imu_fields is not None else bagmsg.header_stamp_ns(m.raw)
+            self.blackbox.add(name, m.msgtype, m.log_ns, m.raw, m.info.msgdef if with_definition else '')
+
+    def _bag_input(self, kind, key, m, decoded_input):
+        """An input message of the bag; `decoded_input`: ``(header stamp, decoded)``
+        (``bag_events.decoded_events``)."""
+        tc = self.counts[m.topic]
+        self._copy(m.topic, m)
+        stamp, decoded = decoded_input
         self._order(tc, m.topic, key if stamp is None else stamp)
         tc.messages += 1
-        if imu_fields is not None:
-            # an IMU message in the plain layout, read from its bytes (equal to rosbags' message; tested)
-            sample, frame_id = bagmsg.imu_sample_of_fields(imu_fields)
-            self._feed_imu(sample, frame_id, tc, key)
-            return
-        try:
-            msg = reader.deserialize(m.raw, m.msgtype)
-        except Exception:  # noqa: BLE001 - corrupt CDR
+        if decoded is None:
             tc.reject('undecodable')
             return
-        if kind == 'imu':
-            self._feed_imu(conversions.imu_sample(msg), msg.header.frame_id, tc, key)
+        tag = decoded[0]
+        if tag == 'imu_fields':
+            # an IMU message in the plain layout, read from its bytes (equal to rosbags' message; tested)
+            sample, frame_id = bagmsg.imu_sample_of_fields(decoded[1])
+            self._feed_imu(sample, frame_id, tc, key)
+        elif tag == 'imu':
+            self._feed_imu(decoded[1], decoded[2], tc, key)
+        elif tag == 'values':
+            self._feed_measurements(kind, decoded[1], tc, key)
         else:
-            self._feed_measurements(kind, conversions.input_measurements(kind, msg), tc, key)
+            raise ReadFailure(decoded[1], decoded[2])
 
     def _bad_stamp_input(self, m, kind, problem, far_example):
         """An input with an unusable header stamp: kept in the output bag, counted, not fed."""
@@ -514,9 +544,7 @@ class Replayer:
             if len(self.stamps_far_examples) < MAX_EXAMPLES:
                 self.stamps_far_examples.append(far_example)
         tc = self.counts[m.topic]
-        self.writer.write(m.topic, m.msgtype, m.log_ns, m.raw, m.info)
-        if self.blackbox is not None:
-            self.blackbox.add(m.topic, m.msgtype, m.log_ns, m.raw)
+        self._copy(m.topic, m)
         tc.messages += 1
         tc.reject(problem)
 
@@ -533,10 +561,7 @@ class Replayer:
 
     def _pass_through(self, m):
         tc = self.counts[m.topic]
-        name = tc.renamed_to or m.topic
-        self.writer.write(name, m.msgtype, m.log_ns, m.raw, m.info)
-        if self.blackbox is not None:
-            self.blackbox.add(name, m.msgtype, m.log_ns, m.raw, m.info.msgdef)
+        self._copy(tc.renamed_to or m.topic, m, with_definition=True)
         tc.messages += 1
         tc.passed_through += 1
 
