@@ -111,7 +111,11 @@ class RiskAssessor:
             stop = self.advice.stop_on_fault
             return RiskFigures(stamp_ns, '', math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, False,
                                level, 0.0 if stop else self.advice.warning_speed, stop, [fault_reason or 'sensor fault'])
-        roll_rate, pitch_rate = self.confirm.rates(stamp_ns, roll, roll_rate, pitch, pitch_rate)
+        if self.geo3d is not None:
+            roll_rate, pitch_rate = self.confirm.rates(stamp_ns, roll, roll_rate, pitch, pitch_rate)
+        else:
+            # the pitch's trend moves only a 3D tipping axis: the planar line needs the roll's
+            roll_rate = self.confirm.roll_rate.update(stamp_ns, roll, roll_rate)
         roll = self.confirm.judged_roll(roll, roll_std)
         if self.geo3d is not None:
             st = self.geo3d.state(roll, pitch, speed, yaw_rate, roll_rate, pitch_rate)
