@@ -94,6 +94,22 @@ def test_nothing_is_lost(bad_replay, bad_bag):
     assert sum(c[t]['messages'] for t in c) == sm['recording']['messages_replayed'] == len(bad_bag[1])
 
 
+def test_bad_input_read_in_the_helper_gives_the_same_outputs(bad_bag, tractor, tmp_path):
+    """NaN and saturated readings, an undecodable message, an out-of-order stamp and passed-through
+    topics, read by the replay's helper process (a long replay's path): the same summary and the
+    same files as read here."""
+    from bag_files import files, no_helper_left
+    out = {}
+    for wp in (False, True):
+        res = replay(bad_bag[0], tmp_path / 'out', tractor=tractor, writer_process=wp, names={'bag': 'bad'})
+        out[wp] = (res.summary, files(tmp_path / 'out'), res.helper)
+    assert no_helper_left()
+    assert 'read_s' in out[True][2]
+    assert out[True][0]['counts']['/imu/data']['rejected_reasons'].get('undecodable') == 1
+    assert out[True][0] == out[False][0]
+    assert [n for n in out[False][1] if out[False][1][n] != out[True][1].get(n)] == []
+
+
 def test_out_of_order_and_resets_reported(bad_replay):
     sm = bad_replay[0].summary
     ooo = sm['out_of_order']

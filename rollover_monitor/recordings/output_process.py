@@ -62,15 +62,14 @@ import signal
 import sys
 import threading
 import time
+from collections import deque
 from pathlib import Path
 from types import SimpleNamespace
-
-from collections import deque
 from typing import NamedTuple
 
 from rollover_monitor.recordings.bag import BagMessage, BagReader, BagWriter, bag_time
-from rollover_monitor.recordings.collector import raise_young_threshold
 from rollover_monitor.recordings.bag_events import ReadFailure, bag_events, decoded_events
+from rollover_monitor.recordings.collector import raise_young_threshold
 from rollover_monitor.recordings.errors import BagWriteError, DamagedRecordingError
 
 CHUNK_RECORDS = 1024          # ~0.35 MB of IMU records: per-record pipe cost about 1 us

@@ -114,8 +114,7 @@ class RiskAssessor:
         if self.geo3d is not None:
             roll_rate, pitch_rate = self.confirm.rates(stamp_ns, roll, roll_rate, pitch, pitch_rate)
         else:
-            # the pitch's trend moves only a 3D tipping axis: the planar line needs the roll's
-            roll_rate = self.confirm.roll_rate.update(stamp_ns, roll, roll_rate)
+            roll_rate = self.confirm.roll_trend(stamp_ns, roll, roll_rate)     # the pitch's moves only a 3D axis
         roll = self.confirm.judged_roll(roll, roll_std)
         if self.geo3d is not None:
             st = self.geo3d.state(roll, pitch, speed, yaw_rate, roll_rate, pitch_rate)

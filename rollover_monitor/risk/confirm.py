@@ -114,8 +114,11 @@ class Confirm:
 
     def rates(self, stamp_ns: int, roll: float, roll_rate: float, pitch: float, pitch_rate: float):
         """(roll rate, pitch rate) as the tilt trend over the window."""
-        return (self.roll_rate.update(stamp_ns, roll, roll_rate),
-                self.pitch_rate.update(stamp_ns, pitch, pitch_rate))
+        return self.roll_trend(stamp_ns, roll, roll_rate), self.pitch_rate.update(stamp_ns, pitch, pitch_rate)
+
+    def roll_trend(self, stamp_ns: int, roll: float, roll_rate: float) -> float:
+        """The roll rate as the trend over the window (all a planar tipping line needs)."""
+        return self.roll_rate.update(stamp_ns, roll, roll_rate)
 
     def judged_roll(self, roll: float, roll_std: float) -> float:
         """The roll the figures are computed at: moved towards upright when the state is uncertain."""
