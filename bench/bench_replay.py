@@ -208,6 +208,7 @@ def main(argv=None) -> int:
             # (not wrapped when a forked helper would inherit the wrapper: its writes are timed by the helper)
             tm.wrap(BagWriter, 'write', 'output bag: write (inputs + outputs)')
         tm.wrap(OutputProcess, 'write', 'output bag: queue for the helper (+ pickle, pipe)')
+        tm.wrap(OutputProcess, 'write_fields', 'output bag: queue for the helper (+ pickle, pipe)')
         tm.wrap(OutputProcess, 'close', 'output bag: queue for the helper (+ pickle, pipe)')
         tm.wrap(OutputProcess, '_send', '  of which pickle + pipe (blocks when full)')
         if not helper_expected:
@@ -252,11 +253,11 @@ def main(argv=None) -> int:
                   f'{helper["cpu_s"]:.2f} CPU s, {helper["records"]:,} records')
             if 'read_s' in helper:
                 print(f'  {"reading the bag (a thread, paced by the replay)":<52} {helper["read_s"]:7.2f} s  wall')
-            for label, t in (('output bag: write (inputs + outputs)', helper['write_s']),
+            for label, t in (('output bag: serialise outputs, write all', helper['write_s']),
                              ('output bag: close', helper['close_s']),
                              (f'report plots ({len(helper["report"])} figures, '
                               f'{len(helper["report_forked"])} of them in a forked child)', helper['report_s'])):
-                per = f'{t / n_imu * 1e6:7.1f} us per IMU message' if label.startswith('output bag: write') else ''
+                per = f'{t / n_imu * 1e6:7.1f} us per IMU message' if label.startswith('output bag: serialise') else ''
                 print(f'  {label:<52} {t:7.2f} s  {100 * t / t_replay:5.1f} %  {per}')
         mon = tm.t['monitor: estimator + risk']
         print(f'monitor alone would allow at most {res.messages / mon:,.0f} msg/s '

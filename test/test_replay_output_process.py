@@ -1,6 +1,6 @@
 """Replay with its output side in a helper process (recordings.output_process): every output file
 byte-identical to the in-process writer's, with either start method, with the bag read here (the
-black box on) or in the helper; the helper's failures
+black box on) or in the helper, the outputs serialised in the helper; the helper's failures
 (disk full, killed, bag directory removed) raised in the replay's process, naming the cause, with
 no process left behind; data a bag cannot store stops both paths at the same message."""
 import errno
@@ -38,7 +38,13 @@ def test_helper_process_writes_the_same_bytes(bag, module_tractor, tmp_path, mon
     monkeypatch.setattr(output_process, 'start_method', lambda: method)
     kw = dict(tractor=module_tractor, blackbox=blackbox, names={'bag': 'op'})
     a = replay(bag, tmp_path / 'here', writer_process=False, **kw)
+    serialised_here = []
+    real = replay_mod.bagmsg.serialize
+    monkeypatch.setattr(replay_mod.bagmsg, 'serialize', lambda *x, **k: serialised_here.append(x[0]) or real(*x, **k))
     b = replay(bag, tmp_path / 'helper', writer_process=True, **kw)
+    monkeypatch.setattr(replay_mod.bagmsg, 'serialize', real)
+    # the outputs are serialised in the helper, unless the black box needs their bytes here
+    assert (topics.STATE_TYPE in serialised_here) is blackbox
     assert no_helper_left()
     assert a.helper is None
     assert ('read_s' in b.helper) is not blackbox       # the black box keeps the bytes: the bag is read here

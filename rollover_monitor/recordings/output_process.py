@@ -2,7 +2,8 @@
 
 :class:`OutputProcess` has :class:`~rollover_monitor.recordings.bag.BagWriter`'s ``write`` /
 ``close``; the replay calls it exactly where it would call a ``BagWriter``. Each write becomes a
-record ``(topic, msgtype, bag time, CDR bytes)`` in a list; full lists (``CHUNK_RECORDS``)
+record ``(topic, msgtype, bag time, CDR bytes)`` in a list (``write_fields``: the message's plain
+fields instead of its bytes, serialised in the helper, which has CPU to spare); full lists (``CHUNK_RECORDS``)
 are pickled through a pipe to the helper, which owns the ``BagWriter`` and makes the same
 calls in the same order, so the bag is byte-identical to one written in the replay's process.
 The first record of each (topic, type) is a connection record ``(topic, msgtype, None,
@@ -68,6 +69,7 @@ from types import SimpleNamespace
 from typing import NamedTuple
 
 from rollover_monitor.recordings.bag import BagMessage, BagReader, BagWriter, bag_time
+from rollover_monitor.recordings.bagmsg import serialize
 from rollover_monitor.recordings.bag_events import ReadFailure, bag_events, decoded_events
 from rollover_monitor.recordings.collector import raise_young_threshold
 from rollover_monitor.recordings.errors import BagWriteError, DamagedRecordingError
@@ -165,6 +167,19 @@ class OutputProcess:
             self._keys.add(key)
             buf.append((topic, msgtype, None, info))       # the connection, made before the time is checked
         buf.append((topic, msgtype, bag_time(self.path, self.storage, topic, stamp_ns), raw))
+        if len(buf) >= CHUNK_RECORDS:
+            self._send_records()
+
+    def write_fields(self, topic: str, msgtype: str, stamp_ns: int, fields: dict) -> None:
+        """``write`` of a message given as its plain fields (``bagmsg.serialize``'s dict): the helper
+        serialises it, with the same function, where ``write`` would have written its bytes. The
+        dict must not change after the call (the replay builds a new one for every message)."""
+        buf = self._buf
+        key = (topic, msgtype)
+        if key not in self._keys:
+            self._keys.add(key)
+            buf.append((topic, msgtype, None, None))
+        buf.append((topic, msgtype, bag_time(self.path, self.storage, topic, stamp_ns), fields))
         if len(buf) >= CHUNK_RECORDS:
             self._send_records()
 
@@ -468,6 +483,8 @@ def _helper(data, result, ours, path, storage, events=None, source=None):
                     if m.msgtype != msgtype:
                         raise RuntimeError(f'copy out of step: {topic} ({msgtype}) asked, {m.topic} ({m.msgtype}) read')
                     write(topic, msgtype, stamp, m.raw, m.info)
+                elif type(raw) is dict:              # plain fields (write_fields): serialised here
+                    write(topic, msgtype, stamp, serialize(msgtype, raw))
                 else:
                     write(topic, msgtype, stamp, raw)
                 n += 1

@@ -292,6 +292,7 @@ class Replayer:
             use_helper = n is not None and n >= WRITER_PROCESS_MIN_MESSAGES
         # The helper reads the bag too, unless a CAN log is merged in or the black box keeps
         # the recording's bytes here.
+        self.use_helper = bool(use_helper)
         self.read_in_helper = bool(use_helper and not can_log and not self.use_blackbox)
         self.imu_bytes = reader.decodes_like_default(topics.INPUT_TOPICS[topics.IMU])    # the bag's own IMU type: rosbags
         source = BagSource(str(bag_path), self.remap, self.imu_bytes) if self.read_in_helper else None
@@ -445,10 +446,15 @@ class Replayer:
             # states a silent IMU leaves to the tick
             self.series.add(out)
         if msgs:
-            w = self.writer.write
-            ser = bagmsg.serialize
             bb = self.blackbox
             t = out.clock_ns      # logged at the arrival of the input that caused it (the header keeps the stamp)
+            if bb is None and self.use_helper:
+                wf = self.writer.write_fields      # the helper serialises them (the black box needs the bytes here)
+                for topic, msgtype, _stamp, fields in msgs:
+                    wf(topic, msgtype, t, fields)
+                return
+            w = self.writer.write
+            ser = bagmsg.serialize
             for topic, msgtype, _stamp, fields in msgs:
                 raw = ser(msgtype, fields)
                 w(topic, msgtype, t, raw)
