@@ -73,6 +73,8 @@ from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from rollover_monitor import conversions, topics
 from rollover_monitor.monitor import Monitor
 from rollover_monitor.pipeline import Pipeline
@@ -129,35 +131,48 @@ class TopicCounts:
 
 
 class Series:
-    """Time series of the published outputs (for the report plots), compact arrays."""
+    """Time series of the published outputs (for the report plots), compact arrays.
+
+    One row of ``NAMES`` per step, kept in one flat ``array('d')`` (one ``extend`` per step, not
+    twelve appends); the columns (``series.t_ns``, ...) are numpy arrays cut from it when read."""
 
     NAMES = ('t_ns', 'level', 'roll_deg', 'pitch_deg', 'tilt_deg', 'static_margin_deg', 'energy_margin_j',
              'time_to_rollover_s', 'rops_energy_j', 'rops_energy_ratio', 'speed_mps', 'max_speed_mps')
+    _COLUMN = {n: k for k, n in enumerate(NAMES)}
 
     def __init__(self):
-        for n in self.NAMES:
-            setattr(self, n, array('d'))
+        self._rows = array('d')
         self.can_t_ns, self.can_roll_deg = array('d'), array('d')
         self.acc_t_ns, self.acc_roll_deg = array('d'), array('d')
 
     def add(self, out):
         r, e = out.risk, out.estimate
-        self.t_ns.append(out.stamp_ns)
-        self.level.append(int(r.level))
-        self.roll_deg.append(math.degrees(e.roll) if e.initialised else math.nan)
-        self.pitch_deg.append(math.degrees(e.pitch) if e.initialised else math.nan)
         tilt = r.tilt_deg if r.side != 'left' else -r.tilt_deg          # signed: + towards the right side
-        self.tilt_deg.append(tilt if math.isfinite(tilt) else math.nan)
-        self.static_margin_deg.append(r.static_margin_deg)
-        self.energy_margin_j.append(r.energy_margin_j)
-        self.time_to_rollover_s.append(r.time_to_rollover_s)
-        self.rops_energy_j.append(r.expected_rops_energy_j)
-        self.rops_energy_ratio.append(r.rops_energy_ratio)
-        self.speed_mps.append(e.speed if e.initialised else math.nan)
-        self.max_speed_mps.append(r.recommended_max_speed)
+        nan = math.nan
+        if e.initialised:
+            roll, pitch, speed = math.degrees(e.roll), math.degrees(e.pitch), e.speed
+        else:
+            roll = pitch = speed = nan
+        self._rows.extend((out.stamp_ns, int(r.level), roll, pitch, tilt if math.isfinite(tilt) else nan,
+                           r.static_margin_deg, r.energy_margin_j, r.time_to_rollover_s, r.expected_rops_energy_j,
+                           r.rops_energy_ratio, speed, r.recommended_max_speed))
+
+    def __getattr__(self, name):
+        k = type(self)._COLUMN.get(name)
+        if k is None:
+            raise AttributeError(name)
+        n = len(self.NAMES)
+        return np.frombuffer(self._rows, dtype=float).reshape(-1, n)[:, k].copy()
+
+    def as_dict(self) -> dict:
+        """Every column by name (plain arrays, e.g. to send to another process)."""
+        out = {n: getattr(self, n) for n in self.NAMES}
+        out.update(can_t_ns=self.can_t_ns, can_roll_deg=self.can_roll_deg, acc_t_ns=self.acc_t_ns,
+                   acc_roll_deg=self.acc_roll_deg)
+        return out
 
     def __len__(self):
-        return len(self.t_ns)
+        return len(self._rows) // len(self.NAMES)
 
 
 @dataclass
