@@ -93,9 +93,17 @@ def _inv(S):
 
 @njit(cache=True)
 def _pht(A, H):
-    """A Hᵀ as ``(H Aᵀ)ᵀ``, so that ``_mm`` runs over the non-zero elements of H (a measurement
-    Jacobian is sparse): the same products summed in the same order as the dense A Hᵀ."""
-    return np.ascontiguousarray(_mm(H, A.T).T)
+    """A Hᵀ over the non-zero elements of H (a measurement Jacobian is sparse): element (j, k) is
+    the sum over p of H[k, p] A[j, p], in the order of p, as ``(H Aᵀ)ᵀ`` by ``_mm``."""
+    n, m, k = A.shape[0], H.shape[0], H.shape[1]
+    C = np.zeros((n, m))
+    for r in range(m):
+        for p in range(k):
+            h = H[r, p]
+            if h != 0.0:
+                for j in range(n):
+                    C[j, r] += h * A[j, p]
+    return C
 
 
 @njit(cache=True)
@@ -105,8 +113,11 @@ def predict_covariance(P, F, Q, var_cap):
     F (the transition's Jacobian) is the identity plus a few terms, so both products run over
     its non-zero elements: ``F (F P)ᵀ`` is ``(F P Fᵀ)ᵀ`` for a symmetric P, and the result is
     symmetrised anyway."""
-    Pn = _mm(F, _mm(F, P).T) + Q
+    Pn = _mm(F, _mm(F, P).T)
     n = Pn.shape[0]
+    for i in range(n):
+        for j in range(n):
+            Pn[i, j] += Q[i, j]
     over = False
     for i in range(n):
         if Pn[i, i] > var_cap[i]:
@@ -118,20 +129,24 @@ def predict_covariance(P, F, Q, var_cap):
         for i in range(n):
             for j in range(n):
                 Pn[i, j] = Pn[i, j] * s[i] * s[j]
-    out = np.empty_like(Pn)
-    for i in range(n):
-        for j in range(n):
-            out[i, j] = 0.5 * (Pn[i, j] + Pn[j, i])
-    return out
+    for i in range(n):                 # in place: (a + b) / 2 on both sides, a on the diagonal
+        for j in range(i + 1, n):
+            v = 0.5 * (Pn[i, j] + Pn[j, i])
+            Pn[i, j] = v
+            Pn[j, i] = v
+    return Pn
 
 
 @njit(cache=True)
 def innovation(P, H, R, y):
     """(P Hᵀ, S = H P Hᵀ + R, S⁻¹, NIS = yᵀ S⁻¹ y) of innovation ``y``."""
     PHT = _pht(P, H)
-    S = _mm(H, PHT) + R
-    S_inv = _inv(S)
+    S = _mm(H, PHT)
     m = S.shape[0]
+    for i in range(m):
+        for j in range(m):
+            S[i, j] += R[i, j]
+    S_inv = _inv(S)
     nis = 0.0
     for i in range(m):
         for j in range(m):
@@ -147,10 +162,23 @@ def joseph_update(x, P, PHT, S_inv, H, R, y):
     ``A = (I − K H) P = P − K (P Hᵀ)ᵀ`` and ``A (I − K H)ᵀ + K R Kᵀ = A + (K R − A Hᵀ) Kᵀ``
     (the same expression for any K; A Hᵀ over the non-zero elements of H)."""
     K = _mm(PHT, S_inv)
-    xn = x + _mm(K, y)
-    A = P - _mmt(K, PHT)
-    M = _mm(K, R) - _pht(A, H)
-    Pn = A + _mmt(M, K)
+    xn = _mm(K, y)
+    n, m = K.shape
+    for i in range(n):
+        xn[i, 0] = x[i, 0] + xn[i, 0]
+    A = _mmt(K, PHT)
+    for i in range(n):
+        for j in range(n):
+            A[i, j] = P[i, j] - A[i, j]
+    M = _mm(K, R)
+    AHT = _pht(A, H)
+    for i in range(n):
+        for j in range(m):
+            M[i, j] -= AHT[i, j]
+    Pn = _mmt(M, K)
+    for i in range(n):
+        for j in range(n):
+            Pn[i, j] = A[i, j] + Pn[i, j]
     return xn, Pn
 
 
