@@ -74,6 +74,7 @@ from rollover_monitor.recordings.bag_events import ReadFailure, bag_events, deco
 from rollover_monitor.recordings.collector import raise_young_threshold
 from rollover_monitor.recordings.errors import BagWriteError, DamagedRecordingError
 
+PRELOAD_AFTER_CHUNKS = 8       # the reader's chunks sent before the helper imports matplotlib
 CHUNK_RECORDS = 1024          # ~0.35 MB of IMU records: per-record pipe cost about 1 us
 CHUNK_EVENTS = 512            # ~0.14 MB of input events read in the helper
 PIPE_BYTES = 1 << 20          # Linux pipe buffer asked for (the unprivileged maximum by default)
@@ -402,10 +403,16 @@ class _Reader(threading.Thread):
     """Reads the input bag in the helper (``BagSource``): its events go to the replay in chunks,
     each message's bytes wait in `pending` until the replay keeps it (``OutputProcess.copy``)."""
 
-    def __init__(self, source: BagSource, events, pending: deque):
+    def __init__(self, source: BagSource, events, pending: deque, then=None):
         super().__init__(name='replay-input', daemon=True)
         self.source, self.conn, self.pending = source, events, pending
         self.read_s = 0.0
+        self._then = then          # called once, after the first PRELOAD_AFTER_CHUNKS chunks (or at the end)
+
+    def _go_on(self):
+        then, self._then = self._then, None
+        if then is not None:
+            then()
 
     def run(self):
         t0 = time.perf_counter()
@@ -413,6 +420,7 @@ class _Reader(threading.Thread):
         dumps, proto = pickle.dumps, pickle.HIGHEST_PROTOCOL
         keep = self.pending.append
         chunk = []
+        sent = 0
         end = ('end',)
         reader = None
         try:
@@ -426,6 +434,9 @@ class _Reader(threading.Thread):
                     if len(chunk) >= CHUNK_EVENTS:
                         send(dumps(chunk, proto))
                         chunk = []
+                        sent += 1
+                        if sent == PRELOAD_AFTER_CHUNKS:
+                            self._go_on()
             except DamagedRecordingError as exc:
                 end = ('damaged', str(exc), exc.path, exc.messages_read, exc.offset)
             except Exception as exc:  # noqa: BLE001 - corrupt data: the replay stops there, as in its own process
@@ -441,6 +452,7 @@ class _Reader(threading.Thread):
         finally:
             self.conn.close()
             self.read_s = time.perf_counter() - t0
+            self._go_on()
 
 
 def _helper(data, result, ours, path, storage, events=None, source=None):
@@ -458,12 +470,15 @@ def _helper(data, result, ours, path, storage, events=None, source=None):
     n = 0
     preload = _Preload()
     pending = deque()
-    reader = None if source is None else _Reader(source, events, pending)
+    # With a reader, the import waits until the replay has its first events (both want this
+    # process' one interpreter lock at the start).
+    reader = None if source is None else _Reader(source, events, pending, then=preload.start)
     try:
         writer = BagWriter(path, storage)
         if reader is not None:
             reader.start()
-        preload.start()
+        else:
+            preload.start()
         write, connect = writer.write, writer.connect
         loads = pickle.loads
         recv = data.recv_bytes
