@@ -146,27 +146,30 @@ class Monitor:
     # ---------------------------------------------------------------- inputs
     def update_imu(self, sample: ImuSample, arrival_ns: int | None = None, frame_id: str | None = None) -> MonitorOutput:
         """One IMU sample that arrived at `arrival_ns` on the monitor clock (None: at its stamp)."""
-        now = self._arrive(sample.stamp_ns, arrival_ns)
+        raw_stamp = sample.stamp_ns
+        now = self._arrive(raw_stamp, arrival_ns)
         st = self.inputs['imu']
         want = self.settings.imu_frame
         if want and frame_id is not None and frame_id != want:
-            return self._reject('imu', st, now, 'wrong_frame', sample.stamp_ns)
-        why = self._stamp_check(st, sample.stamp_ns, now)
+            return self._reject('imu', st, now, 'wrong_frame', raw_stamp)
+        stamp = _stamp_int(raw_stamp)
+        why = self._stamp_check(st, stamp, now)
         if why:
-            return self._reject('imu', st, now, why, sample.stamp_ns)
+            return self._reject('imu', st, now, why, raw_stamp)
         res = self.filter.update_imu(sample)
+        reason = res.reason
         events = []
-        if res.reason == 'time_reset':
+        if reason == 'time_reset':
             # Only a new time line gets here (a stamp not newer is refused above): the filter
             # starts again from this sample; the level keeps its own rules (no reset).
             self.time_resets += 1
             events.append(f'filter reset: {res.detail}')
         self._gates(res)
-        stamp = _stamp_int(sample.stamp_ns)
-        if stamp is not None and (res.accepted or res.reason in ('time_reset', 'gated')):
+        alive = res.accepted or reason == 'time_reset' or reason == 'gated'
+        if stamp is not None and alive:
             self._imu_offset_ns = stamp - now
-        self._count('imu', st, res.accepted or res.reason in ('time_reset', 'gated'), res.reason, stamp, now)
-        return self._assess(now if stamp is None else stamp, now, 'imu', res.accepted, res.reason, events)
+        self._count('imu', st, alive, reason, stamp, now)
+        return self._assess(now if stamp is None else stamp, now, 'imu', res.accepted, reason, events)
 
     def update_measurement(self, meas: ScalarMeasurement, arrival_ns: int | None = None) -> MonitorOutput:
         """A decoded CAN value. Speed may come as 'wheel_speed' or 'ground_speed': ground speed
@@ -231,7 +234,9 @@ class Monitor:
         """The monitor clock at an input: its arrival time (or its stamp when no arrival is given,
         or the clock when neither is usable). The clock never runs backwards by small steps; a
         large step back is a new time line and shifts every arrival-based time with it."""
-        t = _stamp_int(arrival_ns if arrival_ns is not None else stamp_ns)
+        t = arrival_ns if arrival_ns is not None else stamp_ns
+        if type(t) is not int or t < 0:           # (the usual stamp is a non-negative int)
+            t = _stamp_int(t)
         if t is None:
             return self.clock_ns if self.clock_ns is not None else 0
         if self.clock_ns is None:
@@ -257,10 +262,10 @@ class Monitor:
         if lm.since_ns is not None:
             lm.since_ns += delta
 
-    def _stamp_check(self, st, stamp_ns, now) -> str:
-        """'' or why the stamp is refused before the filter: outside the window around the
-        clock, or not after the previous one (a stuck driver or a re-sent sample)."""
-        s = _stamp_int(stamp_ns)
+    def _stamp_check(self, st, s, now) -> str:
+        """'' or why the stamp `s` (``_stamp_int`` of the sample's) is refused before the filter:
+        outside the window around the clock, or not after the previous one (a stuck driver or a
+        re-sent sample)."""
         if s is None:
             return ''                         # the filter rejects it as invalid
         off = s - now
@@ -282,13 +287,14 @@ class Monitor:
         return self._assess(now if stamp is None else stamp, now, name, False, reason, [])
 
     def _gates(self, res) -> None:
-        for g in res.gated:
+        gated, streak = res.gated, self._gate_streak
+        for g in gated:
             if g in self._gate_seen:
                 self._gate_seen[g] += 1
-                self._gate_streak[g] += 1
+                streak[g] += 1
         for g in res.nis_parts:
-            if g in self._gate_streak and g not in res.gated:
-                self._gate_streak[g] = 0
+            if streak.get(g) and g not in gated:      # a streak of this gate ends
+                streak[g] = 0
 
     def _count(self, name, st, alive, reason, stamp, now):
         """Count one sample; `alive`: the sensor delivered a valid reading (fused, gated, or
@@ -344,9 +350,10 @@ class Monitor:
     def fault_reason(self, now_ns: int) -> str:
         """'' when every required input is valid at `now_ns` and the estimator initialised, else
         why not (the reasons ``_absent`` gives, joined)."""
-        valid = self._valid
-        for st, timeout in self._required_states:      # the usual step: all valid, no text built
-            if not valid(st, timeout, now_ns):
+        hold = self._hold_ns
+        for st, timeout in self._required_states:      # the usual step: all valid, no text built (_valid)
+            last = st.last_valid_ns
+            if last is None or now_ns - last > timeout or now_ns - st.valid_since_ns < hold:
                 break
         else:
             if self.filter.initialised:

@@ -591,7 +591,14 @@ class RollFilter:
     def _step_stats(self) -> Optional[tuple]:
         """(rate mean, rate mean square, accel mean, accel mean square) the compiled IMU step
         updates (a shared array of zeros for a statistic switched off), or None while a statistic
-        it adapts has not started (the Python path starts it)."""
+        it adapts has not started (the Python path starts it). Kept once complete: the arrays are
+        updated in place until ``_clear`` starts them again."""
+        stats = self._stats_ready
+        if stats is None:
+            stats = self._stats_ready = self._find_step_stats()
+        return stats
+
+    def _find_step_stats(self) -> Optional[tuple]:
         cfg, adaptive = self._cfg, self._adaptive
         rate_on, accel_on = cfg.rate_adaptive_tau_s > 0.0, cfg.accel_adaptive_tau_s > 0.0
         if (rate_on and 'rate' not in adaptive) or (accel_on and 'accel' not in adaptive):
@@ -611,8 +618,9 @@ class RollFilter:
         nis_sum['accel'] += nis_a
         nis_count['gyro'] += 1
         nis_count['accel'] += 1
-        consecutive['gyro'] = consecutive['accel'] = 0
-        c['gyro_streak'] = c['accel_streak'] = 0
+        if consecutive['gyro'] or consecutive['accel']:      # a run of gated samples ends here
+            consecutive['gyro'] = consecutive['accel'] = 0
+            c['gyro_streak'] = c['accel_streak'] = 0
         c['gyro_accepted'] += 1
         c['accel_accepted'] += 1
         c['imu_accepted'] += 1
@@ -796,6 +804,7 @@ class RollFilter:
         for k in GATED_INPUTS:
             self.counters[f'{k}_streak'] = 0
         self._adaptive: dict = {}           # running innovation mean/mean square per input
+        self._stats_ready: Optional[tuple] = None     # _step_stats, once every statistic has started
         self._rate_psd_extra = np.zeros(3)  # angular-acceleration PSD from the motion (p, q, r)
         self._last_fy = math.nan
         self._ekf.x = np.zeros((N_STATES, 1))

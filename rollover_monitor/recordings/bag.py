@@ -85,6 +85,11 @@ class BagMessage(NamedTuple):
     raw: bytes            # CDR bytes
     info: TopicInfo
 
+    def __reduce__(self):
+        # unpickled by tuple.__new__ itself, not through the named tuple's Python-level
+        # __new__: the replay receives one per input message from its helper
+        return tuple.__new__, (BagMessage, tuple(self))
+
 
 def _storage_file(path: Path):
     """(storage name, file) of a bag directory or file; None if neither."""
