@@ -68,7 +68,7 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import NamedTuple
 
-from rollover_monitor.recordings.bag import BagMessage, BagReader, BagWriter, bag_time
+from rollover_monitor.recordings.bag import TIME_LIMIT_NS, BagMessage, BagReader, BagWriter, bag_time
 from rollover_monitor.recordings.bagmsg import serialize
 from rollover_monitor.recordings.bag_events import ReadFailure, bag_events, decoded_events
 from rollover_monitor.recordings.collector import raise_young_threshold
@@ -124,6 +124,7 @@ class OutputProcess:
     def __init__(self, path, storage: str = 'mcap', method: str | None = None, source: BagSource | None = None):
         self.path = Path(path)
         self.storage = storage
+        self._time_limit = TIME_LIMIT_NS[storage]
         self.method = method or start_method()
         ctx = multiprocessing.get_context(self.method)
         data_r, data_w = ctx.Pipe(duplex=False)
@@ -180,7 +181,9 @@ class OutputProcess:
         if key not in self._keys:
             self._keys.add(key)
             buf.append((topic, msgtype, None, None))
-        buf.append((topic, msgtype, bag_time(self.path, self.storage, topic, stamp_ns), fields))
+        if type(stamp_ns) is not int or not 0 <= stamp_ns < self._time_limit:
+            stamp_ns = bag_time(self.path, self.storage, topic, stamp_ns)    # raises for a time the bag cannot hold
+        buf.append((topic, msgtype, stamp_ns, fields))
         if len(buf) >= CHUNK_RECORDS:
             self._send_records()
 
@@ -189,7 +192,9 @@ class OutputProcess:
         where ``write`` would write it (the helper makes its connection, from the bag's definition)."""
         buf = self._buf
         self._keys.add((topic, msgtype))
-        buf.append((topic, msgtype, bag_time(self.path, self.storage, topic, stamp_ns), None))
+        if type(stamp_ns) is not int or not 0 <= stamp_ns < self._time_limit:
+            stamp_ns = bag_time(self.path, self.storage, topic, stamp_ns)    # raises for a time the bag cannot hold
+        buf.append((topic, msgtype, stamp_ns, None))
         if len(buf) >= CHUNK_RECORDS:
             self._send_records()
 
