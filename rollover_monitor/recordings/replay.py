@@ -519,11 +519,14 @@ class Replayer:
         else:
             tc.reject(out.reason)
         a = sample.accel
+        series = self.series
         try:
-            self.series.acc_t_ns.append(sample.stamp_ns)
-            self.series.acc_roll_deg.append(math.degrees(math.atan2(float(a[1]), float(a[2]))))
+            # the roll first: a reading without it leaves neither array longer than the other
+            roll = math.degrees(math.atan2(float(a[1]), float(a[2])))
+            series.acc_t_ns.append(sample.stamp_ns)
         except (TypeError, ValueError, IndexError):
-            pass
+            return
+        series.acc_roll_deg.append(roll)
 
     def _copy(self, name, m, with_definition=False):
         """Keep a bag message in the output bag (and the black box, with its type's definition
