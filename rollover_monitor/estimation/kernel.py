@@ -28,17 +28,23 @@ from numba import njit
 
 # Small dense matrices (11 states, 1-6 measurements): plain loops beat a BLAS/LAPACK call here.
 @njit(cache=True)
-def _mm(A, B):
-    """A B."""
+def _mm_add(A, B, C):
+    """C += A B, over the non-zero elements of A (C may be a transposed view)."""
     n, k = A.shape
     m = B.shape[1]
-    C = np.zeros((n, m))
     for i in range(n):
         for p in range(k):
             a = A[i, p]
             if a != 0.0:
                 for j in range(m):
                     C[i, j] += a * B[p, j]
+
+
+@njit(cache=True)
+def _mm(A, B):
+    """A B."""
+    C = np.zeros((A.shape[0], B.shape[1]))
+    _mm_add(A, B, C)
     return C
 
 
@@ -95,14 +101,8 @@ def _inv(S):
 def _pht(A, H):
     """A Hᵀ over the non-zero elements of H (a measurement Jacobian is sparse): element (j, k) is
     the sum over p of H[k, p] A[j, p], in the order of p, as ``(H Aᵀ)ᵀ`` by ``_mm``."""
-    n, m, k = A.shape[0], H.shape[0], H.shape[1]
-    C = np.zeros((n, m))
-    for r in range(m):
-        for p in range(k):
-            h = H[r, p]
-            if h != 0.0:
-                for j in range(n):
-                    C[j, r] += h * A[j, p]
+    C = np.zeros((A.shape[0], H.shape[0]))
+    _mm_add(H, A.T, C.T)           # written transposed in place: no transposed copy
     return C
 
 
