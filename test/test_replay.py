@@ -69,6 +69,21 @@ def test_tip_levels_and_counts(tip_replay, tip_bags, storage):
     assert result.summary['recording']['messages_replayed'] == tip_bags[1]
 
 
+def test_summary_extremes_carry_exact_stamps(tip_replay):
+    """Stamps near 1.7e18 ns do not fit a float64 exactly (a 256 ns step): the report's series
+    keeps them as integers, so each extreme names the stamp of an IMU sample (or of a clock tick)."""
+    imu = {f['header']['stamp']['sec'] * 1_000_000_000 + f['header']['stamp']['nanosec']
+           for topic, _t, _log, f in synthetic.tip_messages() if topic == topics.IMU}
+    assert min(imu) > 2 ** 53            # beyond float64's integers
+    for storage, (result, _out) in tip_replay.items():
+        extremes = result.summary['extremes']
+        assert extremes
+        for name, e in extremes.items():
+            if e is None:
+                continue
+            assert e['stamp_ns'] in imu or e['stamp_ns'] % 20_000_000 == 0, (storage, name, e)
+
+
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_output_bag_has_inputs_and_every_output_topic(tip_replay, tip_bags, storage):
     result, out = tip_replay[storage]

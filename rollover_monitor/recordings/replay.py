@@ -131,16 +131,18 @@ class TopicCounts:
 
 
 class Series:
-    """Time series of the published outputs (for the report plots), compact arrays.
+    """Time series of the published outputs (for the report plots and the summary), compact arrays.
 
-    One row of ``NAMES`` per step, kept in one flat ``array('d')`` (one ``extend`` per step, not
-    twelve appends); the columns (``series.t_ns``, ...) are numpy arrays cut from it when read."""
+    The stamps (``t_ns``) in an int64 array, exact; the other ``NAMES``, one row per step, in one
+    flat ``array('d')`` (one ``extend`` per step, not eleven appends). The columns
+    (``series.t_ns``, ...) are numpy arrays cut from them when read."""
 
     NAMES = ('t_ns', 'level', 'roll_deg', 'pitch_deg', 'tilt_deg', 'static_margin_deg', 'energy_margin_j',
              'time_to_rollover_s', 'rops_energy_j', 'rops_energy_ratio', 'speed_mps', 'max_speed_mps')
-    _COLUMN = {n: k for k, n in enumerate(NAMES)}
+    _COLUMN = {n: k for k, n in enumerate(NAMES[1:])}
 
     def __init__(self):
+        self._t = array('q')
         self._rows = array('d')
         self.can_t_ns, self.can_roll_deg = array('d'), array('d')
         self.acc_t_ns, self.acc_roll_deg = array('d'), array('d')
@@ -153,15 +155,18 @@ class Series:
             roll, pitch, speed = math.degrees(e.roll), math.degrees(e.pitch), e.speed
         else:
             roll = pitch = speed = nan
-        self._rows.extend((out.stamp_ns, int(r.level), roll, pitch, tilt if math.isfinite(tilt) else nan,
+        self._t.append(out.stamp_ns)
+        self._rows.extend((int(r.level), roll, pitch, tilt if math.isfinite(tilt) else nan,
                            r.static_margin_deg, r.energy_margin_j, r.time_to_rollover_s, r.expected_rops_energy_j,
                            r.rops_energy_ratio, speed, r.recommended_max_speed))
 
     def __getattr__(self, name):
+        if name == 't_ns':
+            return np.frombuffer(self._t, dtype=np.int64).copy()
         k = type(self)._COLUMN.get(name)
         if k is None:
             raise AttributeError(name)
-        n = len(self.NAMES)
+        n = len(self.NAMES) - 1
         return np.frombuffer(self._rows, dtype=float).reshape(-1, n)[:, k].copy()
 
     def as_dict(self) -> dict:
@@ -172,7 +177,7 @@ class Series:
         return out
 
     def __len__(self):
-        return len(self._rows) // len(self.NAMES)
+        return len(self._t)
 
 
 @dataclass
