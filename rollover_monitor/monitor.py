@@ -350,10 +350,9 @@ class Monitor:
     def fault_reason(self, now_ns: int) -> str:
         """'' when every required input is valid at `now_ns` and the estimator initialised, else
         why not (the reasons ``_absent`` gives, joined)."""
-        hold = self._hold_ns
-        for st, timeout in self._required_states:      # the usual step: all valid, no text built (_valid)
-            last = st.last_valid_ns
-            if last is None or now_ns - last > timeout or now_ns - st.valid_since_ns < hold:
+        valid = self._valid
+        for st, timeout in self._required_states:      # the usual step: all valid, no text built
+            if not valid(st, timeout, now_ns):
                 break
         else:
             if self.filter.initialised:

@@ -372,6 +372,8 @@ TIME_LIMIT_NS = {'mcap': 1 << 64, 'sqlite3': 1 << 63}
 def bag_time(path, storage: str, topic: str, stamp_ns) -> int:
     """`stamp_ns` as the int a bag of `storage` stores; BagWriteError for a time it cannot hold
     (checked before anything is written, so a refused message leaves no trace in the bag)."""
+    if type(stamp_ns) is int and 0 <= stamp_ns < TIME_LIMIT_NS[storage]:
+        return stamp_ns                   # the usual time: nothing to convert or refuse
     stamp_ns = int(stamp_ns)
     if stamp_ns < 0:
         raise BagWriteError(f'{path}: {topic}: a bag time cannot be negative ({stamp_ns} ns)', path=path, topic=topic)

@@ -68,7 +68,7 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import NamedTuple
 
-from rollover_monitor.recordings.bag import TIME_LIMIT_NS, BagMessage, BagReader, BagWriter, bag_time
+from rollover_monitor.recordings.bag import BagMessage, BagReader, BagWriter, bag_time
 from rollover_monitor.recordings.bagmsg import serialize
 from rollover_monitor.recordings.bag_events import ReadFailure, bag_events, decoded_events
 from rollover_monitor.recordings.collector import raise_young_threshold
@@ -124,7 +124,6 @@ class OutputProcess:
     def __init__(self, path, storage: str = 'mcap', method: str | None = None, source: BagSource | None = None):
         self.path = Path(path)
         self.storage = storage
-        self._time_limit = TIME_LIMIT_NS[storage]
         self.method = method or start_method()
         ctx = multiprocessing.get_context(self.method)
         data_r, data_w = ctx.Pipe(duplex=False)
@@ -163,38 +162,20 @@ class OutputProcess:
 
     # ------------------------------------------------------------ BagWriter's interface
     def write(self, topic: str, msgtype: str, stamp_ns: int, raw, info=None) -> None:
-        buf = self._buf
-        key = (topic, msgtype)
-        if key not in self._keys:
-            self._keys.add(key)
-            buf.append((topic, msgtype, None, info))       # the connection, made before the time is checked
-        buf.append((topic, msgtype, bag_time(self.path, self.storage, topic, stamp_ns), raw))
-        if len(buf) >= CHUNK_RECORDS:
-            self._send_records()
+        self._queue(topic, msgtype, stamp_ns, raw, info)
 
     def write_fields(self, topic: str, msgtype: str, stamp_ns: int, fields: dict) -> None:
         """``write`` of a message given as its plain fields (``bagmsg.serialize``'s dict): the helper
         serialises it, with the same function, where ``write`` would have written its bytes. The
         dict must not change after the call (the replay builds a new one for every message)."""
-        buf = self._buf
-        key = (topic, msgtype)
-        if key not in self._keys:
-            self._keys.add(key)
-            buf.append((topic, msgtype, None, None))
-        if type(stamp_ns) is not int or not 0 <= stamp_ns < self._time_limit:
-            stamp_ns = bag_time(self.path, self.storage, topic, stamp_ns)    # raises for a time the bag cannot hold
-        buf.append((topic, msgtype, stamp_ns, fields))
-        if len(buf) >= CHUNK_RECORDS:
-            self._send_records()
+        self._queue(topic, msgtype, stamp_ns, fields)
 
     def copy(self, topic: str, msgtype: str, stamp_ns: int) -> None:
         """Keep the next message the helper read (``source``) in the bag as `topic`, at `stamp_ns`,
         where ``write`` would write it (the helper makes its connection, from the bag's definition)."""
         buf = self._buf
         self._keys.add((topic, msgtype))
-        if type(stamp_ns) is not int or not 0 <= stamp_ns < self._time_limit:
-            stamp_ns = bag_time(self.path, self.storage, topic, stamp_ns)    # raises for a time the bag cannot hold
-        buf.append((topic, msgtype, stamp_ns, None))
+        buf.append((topic, msgtype, bag_time(self.path, self.storage, topic, stamp_ns), None))
         if len(buf) >= CHUNK_RECORDS:
             self._send_records()
 
@@ -272,6 +253,17 @@ class OutputProcess:
                 c.close()
 
     # ------------------------------------------------------------ internals
+    def _queue(self, topic, msgtype, stamp_ns, payload, info=None):
+        """Queue one record: the bytes (``write``) or the plain fields (``write_fields``)."""
+        buf = self._buf
+        key = (topic, msgtype)
+        if key not in self._keys:
+            self._keys.add(key)
+            buf.append((topic, msgtype, None, info))       # the connection, made before the time is checked
+        buf.append((topic, msgtype, bag_time(self.path, self.storage, topic, stamp_ns), payload))
+        if len(buf) >= CHUNK_RECORDS:
+            self._send_records()
+
     def _send_records(self):
         buf, self._buf = self._buf, []
         self.records += len(buf)

@@ -546,19 +546,10 @@ class Replayer:
     def _bag_input(self, kind, key, m, decoded_input):
         """An input message of the bag; `decoded_input`: ``(header stamp, decoded)``
         (``bag_events.decoded_events``)."""
-        topic = m.topic
-        tc = self.counts[topic]
-        if self.read_in_helper:
-            self.writer.copy(topic, m.msgtype, m.log_ns)     # the helper read it and holds its bytes (_copy)
-        else:
-            self._copy(topic, m)
+        tc = self.counts[m.topic]
+        self._copy(m.topic, m)
         stamp, decoded = decoded_input
-        if stamp is None:
-            stamp = key
-        if tc.last_stamp is None or stamp > tc.last_stamp:  # in order (_order counts the rest)
-            tc.last_stamp = stamp
-        else:
-            self._order(tc, topic, stamp)
+        self._order(tc, m.topic, key if stamp is None else stamp)
         tc.messages += 1
         if decoded is None:
             tc.reject('undecodable')
