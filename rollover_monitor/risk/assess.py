@@ -6,8 +6,10 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import numpy as np
+
 from rollover_monitor.physics.model import RolloverModel
-from rollover_monitor.risk import figures, heading_tilt
+from rollover_monitor.risk import heading_tilt, risk_step
 from rollover_monitor.risk.confirm import Confirm, WarningSettings
 from rollover_monitor.risk.levels import Level, LevelMachine, Thresholds
 from rollover_monitor.risk.predict import PredictionSettings, Predictor, TipAxis
@@ -16,6 +18,8 @@ from rollover_monitor.risk.rops_table import RopsEnergyTable
 from rollover_monitor.physics.axis3d import SIDES, planar_section
 from rollover_monitor.risk.stability import G, TipGeometry, TipGeometry3D
 from rollover_monitor.standards.oecd_code6 import rops_rating
+
+_LEVELS = tuple(Level)
 
 
 @dataclass(frozen=True)
@@ -57,7 +61,7 @@ class RiskAssessor:
     def __init__(self, tractor, thresholds: Thresholds | None = None, advice: SpeedAdvice | None = None,
                  model: RolloverModel | None = None, prediction: PredictionSettings | None = None,
                  warning: WarningSettings | None = None, prediction_rate_hz: float = 50.0):
-        figures.warm_up()           # compiled figures loaded (or compiled once) before the first step
+        risk_step.warm_up()         # the compiled step loaded (or compiled once) before the first step
         self.tractor = tractor
         self.geo = TipGeometry(tractor)
         self.model = model or RolloverModel.preset(tractor, 'mixed')
@@ -77,6 +81,7 @@ class RiskAssessor:
         self.predictor = Predictor(TipAxis.from_tractor(tractor), prediction)
         self.schedule = PredictionSchedule(self.predictor, int(round(1e9 / prediction_rate_hz)))
         self.confirm = Confirm(warning)
+        self._pack_constants()
 
     @property
     def advice(self) -> SpeedAdvice:
@@ -89,6 +94,21 @@ class RiskAssessor:
         # the tilt the advice keeps in reserve in a turn (_speed)
         self._allowed = self.tip_angle - math.radians(advice.turn_reserve_deg)
         self._tan_allowed = math.tan(self._allowed)
+        if hasattr(self, '_k'):
+            self._pack_constants()
+
+    def _pack_constants(self) -> None:
+        """The constants of ``risk_step.planar_step`` / ``speed_advice`` (``risk_step.K_*``)."""
+        rs, k = risk_step, np.zeros(risk_step.N_K)
+        g, t, a, w = self.geo, self.table, self._advice, self.confirm
+        k[rs.K_TIP], k[rs.K_ARM], k[rs.K_INERTIA], k[rs.K_MASS] = g.tip_angle, g.arm, g.inertia, g.mass
+        k[rs.K_SLOPE_STEP], k[rs.K_KE_STEP], k[rs.K_RATING] = t.slope_step, t.ke_step, self.rating
+        k[rs.K_MAX_STD], k[rs.K_SHRINK] = math.radians(w.s.max_roll_std_deg), w.s.uncertain_shrink
+        k[rs.K_MAX_SPEED], k[rs.K_CAUTION_FACTOR], k[rs.K_WARNING_SPEED] = a.max_speed, a.caution_factor, a.warning_speed
+        k[rs.K_ALLOWED], k[rs.K_TAN_ALLOWED] = self._allowed, self._tan_allowed
+        k[rs.K_PREDICT] = 1.0 if self.predictor.s.enabled else 0.0
+        k[rs.K_ROLL_WINDOW], k[rs.K_PNR_WINDOW] = w.roll_rate.window_ns, w.pnr.window_ns
+        self._k = k
 
     @classmethod
     def from_settings(cls, tractor, settings) -> 'RiskAssessor':
@@ -111,62 +131,64 @@ class RiskAssessor:
             stop = self.advice.stop_on_fault
             return RiskFigures(stamp_ns, '', math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, False,
                                level, 0.0 if stop else self.advice.warning_speed, stop, [fault_reason or 'sensor fault'])
-        if self.geo3d is not None:
-            roll_rate, pitch_rate = self.confirm.rates(stamp_ns, roll, roll_rate, pitch, pitch_rate)
-        else:
-            roll_rate = self.confirm.roll_trend(stamp_ns, roll, roll_rate)     # the pitch's moves only a 3D axis
+        if self.geo3d is None:
+            return self._planar(stamp_ns, roll, roll_rate, speed, yaw_rate, pitch, long_accel, roll_std)
+        roll_rate, pitch_rate = self.confirm.rates(stamp_ns, roll, roll_rate, pitch, pitch_rate)
         roll = self.confirm.judged_roll(roll, roll_std)
-        if self.geo3d is not None:
-            st = self.geo3d.state(roll, pitch, speed, yaw_rate, roll_rate, pitch_rate)
-            geo, tilt, g_eff, rate = st.geo, st.tilt, st.g, st.rate
-            sign = 1.0 if st.side == 'right' else -1.0
-            table, section_tip = self.tables3d[st.side]
-            slope = RopsEnergyTable.slope_of(st.section_tilt, section_tip)
-            margin = geo.tip_angle - tilt
-            barrier = geo.barrier(tilt, g_eff)
-            kinetic = geo.kinetic(rate)
-            energy_margin = barrier - kinetic
-            # time to rollover: the free pendulum about the tipping axis, or the heading sweeping
-            # the slope into roll (a turn on a slope), whichever comes first
-            ttr = min(geo.time_to_tip(tilt, rate, g_eff),
-                      heading_tilt.time_to_tip(roll, pitch, speed, yaw_rate, geo.tip_angle, long_accel))
-            tilt_rate = sign * heading_tilt.tilt_rate(roll, pitch, speed, yaw_rate, long_accel)
-            e_rops, continuous = table.lookup(slope, max(kinetic - barrier, 0.0))
-        else:
-            # the same figures about the planar tipping line, in one compiled call (figures.py)
-            g, t = self.geo, self.table
-            (sign, tilt, margin, energy_margin, ttr, tilt_rate, e_rops, continuous) = figures.planar_figures(
-                float(roll), float(roll_rate), float(speed), float(yaw_rate), float(pitch), float(long_accel),
-                g.tip_angle, g.arm, g.inertia, g.mass, t.e_rops, t.continuous, t.slope_step, t.ke_step)
-            continuous = bool(continuous)
+        # 3D tipping axis: margins about the axis, E_ROPS from the planar section normal to it
+        st = self.geo3d.state(roll, pitch, speed, yaw_rate, roll_rate, pitch_rate)
+        geo, tilt, g_eff, rate = st.geo, st.tilt, st.g, st.rate
+        sign = 1.0 if st.side == 'right' else -1.0
+        table, section_tip = self.tables3d[st.side]
+        slope = RopsEnergyTable.slope_of(st.section_tilt, section_tip)
+        margin = geo.tip_angle - tilt
+        barrier = geo.barrier(tilt, g_eff)
+        kinetic = geo.kinetic(rate)
+        energy_margin = barrier - kinetic
+        # time to rollover: the free pendulum about the tipping axis, or the heading sweeping
+        # the slope into roll (a turn on a slope), whichever comes first
+        ttr = min(geo.time_to_tip(tilt, rate, g_eff),
+                  heading_tilt.time_to_tip(roll, pitch, speed, yaw_rate, geo.tip_angle, long_accel))
+        tilt_rate = sign * heading_tilt.tilt_rate(roll, pitch, speed, yaw_rate, long_accel)
+        e_rops, continuous = table.lookup(slope, max(kinetic - barrier, 0.0))
         ratio = e_rops / self.rating
         margin_deg = math.degrees(margin)
-        levels, confirm = self.levels, self.confirm
-        pred = self.schedule.get(stamp_ns, roll, roll_rate, speed, yaw_rate, pitch)
-        decision = None
-        if self.schedule.held:
-            held = confirm.peek_time_to_pnr(stamp_ns, pred.time_to_pnr_s)
-            decision = levels.decide(stamp_ns, margin_deg, ttr, energy_margin, ratio, held)
-            if decision[0] != levels.level:
-                pred = self.schedule.get(stamp_ns, roll, roll_rate, speed, yaw_rate, pitch, fresh=True)
-                decision = None
-        ttp = confirm.time_to_pnr(stamp_ns, pred.time_to_pnr_s)
-        # The predicted time to the point of no return meets the time-to-rollover thresholds of
-        # CAUTION and WARNING (never DANGER: levels.raw_level). A held prediction whose level
-        # stays was decided above on this same time to the PNR.
-        if decision is None or held != ttp:
-            decision = levels.decide(stamp_ns, margin_deg, ttr, energy_margin, ratio, ttp)
-        level = levels.commit(decision)
+        c, lm, sch, p = self.confirm, self.levels, self.schedule, self.predictor
+        c.pnr.room()
+        level, vmax, stop, ttp, safe, ltr = risk_step.level_step(
+            self._k, c.pnr.t, c.pnr.v, c.pnr.ix, lm.lv, lm.th_array, sch.sc, sch.pf, p.trend, p.constants, int(stamp_ns),
+            float(roll), float(roll_rate), float(speed), float(yaw_rate), float(pitch), sign, margin_deg, float(ttr),
+            float(energy_margin), float(ratio))
+        return self._figures(stamp_ns, sign, tilt, margin, energy_margin, ttr, e_rops, ratio, bool(continuous),
+                             _LEVELS[level], vmax, stop, tilt_rate, ttp, safe, ltr, margin_deg)
+
+    def _planar(self, stamp_ns, roll, roll_rate, speed, yaw_rate, pitch, long_accel, roll_std) -> RiskFigures:
+        """The planar tipping line's step in one compiled call (``risk_step.planar_step``: the same
+        roll trend and figures as the 3D path above, the same ``level_step``, on the same state arrays)."""
+        c, lm, sch, t = self.confirm, self.levels, self.schedule, self.table
+        rw, pm = c.roll_rate, c.pnr
+        if rw.ix[1] + 2 > len(rw.t):
+            rw.room()
+        if pm.ix[1] + 2 > len(pm.t):
+            pm.room()
+        p = self.predictor
+        (sign, tilt, margin, energy_margin, ttr, tilt_rate, e_rops, continuous, ratio, margin_deg, level, vmax, stop,
+         ttp, safe, ltr) = risk_step.planar_step(
+            self._k, t.e_rops, t.continuous, rw.t, rw.a, rw.ix, pm.t, pm.v, pm.ix, lm.lv, lm.th_array, sch.sc,
+            sch.pf, p.trend, p.constants, stamp_ns, float(roll), float(roll_rate), float(speed), float(yaw_rate),
+            float(pitch), float(long_accel), float(roll_std))
+        return self._figures(stamp_ns, sign, tilt, margin, energy_margin, ttr, e_rops, ratio, continuous,
+                             _LEVELS[level], vmax, stop, tilt_rate, ttp, safe, ltr, margin_deg)
+
+    def _figures(self, stamp_ns, sign, tilt, margin, energy_margin, ttr, e_rops, ratio, continuous, level, vmax,
+                 stop, tilt_rate, ttp, safe, ltr, margin_deg) -> RiskFigures:
         reasons = self._reasons(margin_deg, ttr, energy_margin, ratio)
         if ttp <= self.levels.th.caution_ttr_s:
             reasons.append(f'point of no return in {ttp:.2f} s '
-                           f'(slow to {pred.safe_speed_factor:.0%} of the speed to avoid it)')
-        vmax, stop = self._speed(level, roll, sign, yaw_rate)
-        if ttp <= self.levels.th.caution_ttr_s and not stop:
-            vmax = min(vmax, pred.safe_speed_factor * max(speed, 0.0))
+                           f'(slow to {safe:.0%} of the speed to avoid it)')
         return RiskFigures(stamp_ns, 'right' if sign > 0 else 'left', math.degrees(tilt), math.degrees(margin),
                            energy_margin, ttr, e_rops, ratio, continuous, level, vmax, stop, reasons,
-                           math.degrees(tilt_rate), ttp, pred.safe_speed_factor, pred.ltr)
+                           math.degrees(tilt_rate), ttp, safe, ltr)
 
     def _reasons(self, margin_deg, ttr, energy_margin, ratio):
         th = self.levels.th
@@ -180,22 +202,3 @@ class RiskAssessor:
         if ratio > th.caution_rops_ratio:
             out.append(f'expected ROPS energy {ratio:.2f} x rating')
         return out
-
-    def _speed(self, level, roll, sign, yaw_rate):
-        a = self.advice
-        if level >= Level.DANGER:
-            return 0.0, True
-        vmax = a.max_speed
-        if level == Level.WARNING:
-            vmax = min(vmax, a.warning_speed)
-        elif level == Level.CAUTION:
-            vmax = a.max_speed * a.caution_factor
-        # Keep the turn's centrifugal tilt within the reserve: g sin(roll) + v r <= g cos(roll) tan(allowed).
-        if abs(yaw_rate) > 1e-3 and self._allowed > 0:
-            # A left turn (yaw rate > 0) pushes towards the right (positive roll) side: only the
-            # side the turn pushes towards limits the speed.
-            side = 1.0 if yaw_rate > 0 else -1.0
-            push = side * yaw_rate        # centrifugal push towards `side` per unit speed (v > 0)
-            room = G * math.cos(roll) * self._tan_allowed - side * G * math.sin(roll)
-            vmax = min(vmax, max(room, 0.0) / push)
-        return max(vmax, 0.0), False

@@ -21,8 +21,11 @@ Hysteresis and the minimum hold on the way down stay in ``levels.LevelMachine``.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
+
+import numpy as np
+
+from rollover_monitor.risk import risk_step
 
 
 @dataclass(frozen=True)
@@ -35,72 +38,48 @@ class WarningSettings:
 
 class WindowRate:
     """Rate of an angle over the last ``window_s`` of stamps (the instantaneous rate until the
-    window has half filled, and again after the clock runs backwards)."""
+    window has half filled, and again after the clock runs backwards). The window lives in two
+    arrays (``risk_step.rate_update``, which the planar risk step also calls)."""
 
     def __init__(self, window_s: float):
         self.window_ns = int(round(window_s * 1e9))
-        self._hist: deque = deque()
+        self.t = np.zeros(64, dtype=np.int64)
+        self.a = np.zeros(64)
+        self.ix = np.zeros(2, dtype=np.int64)      # first entry, entries
+
+    def room(self) -> None:
+        """Arrays that can take one more entry (``risk_step.window_grown``)."""
+        if self.ix[1] + 2 > len(self.t):
+            self.t, self.a = risk_step.window_grown(self.t, self.a, self.ix)
 
     def update(self, stamp_ns: int, angle: float, rate: float) -> float:
-        h = self._hist
-        if h and stamp_ns < h[-1][0]:
-            h.clear()
-        if not math.isfinite(angle):
-            return rate
-        h.append((stamp_ns, angle))
-        if self.window_ns <= 0:
-            return rate
-        cut = stamp_ns - self.window_ns
-        while len(h) > 1 and h[1][0] <= cut:
-            h.popleft()
-        t0, a0 = h[0]
-        span = stamp_ns - t0
-        if 2 * span < self.window_ns:
-            return rate
-        return (angle - a0) / (span * 1e-9)
+        self.room()
+        return risk_step.rate_update(self.t, self.a, self.ix, self.window_ns, int(stamp_ns), float(angle),
+                                     float(rate))
 
 
 class WindowMax:
-    """Largest value over the last ``window_s`` of stamps (monotonic deque)."""
+    """Largest value over the last ``window_s`` of stamps (a monotonic queue in two arrays:
+    ``risk_step.max_update`` / ``max_peek``, which the planar risk step also calls)."""
 
     def __init__(self, window_s: float):
         self.window_ns = int(round(window_s * 1e9))
-        self._q: deque = deque()
-        self._start: int | None = None
+        self.t = np.zeros(64, dtype=np.int64)
+        self.v = np.zeros(64)
+        self.ix = np.zeros(4, dtype=np.int64)      # first entry, entries, started, start stamp
+
+    def room(self) -> None:
+        """Arrays that can take one more entry (``risk_step.window_grown``)."""
+        if self.ix[1] + 2 > len(self.t):
+            self.t, self.v = risk_step.window_grown(self.t, self.v, self.ix)
 
     def update(self, stamp_ns: int, value: float) -> float:
-        q = self._q
-        if self._start is None or (q and stamp_ns < q[-1][0]):
-            q.clear()
-            self._start = stamp_ns
-        if self.window_ns <= 0:
-            return value
-        while q and q[-1][1] <= value:
-            q.pop()
-        q.append((stamp_ns, value))
-        cut = stamp_ns - self.window_ns
-        while q[0][0] < cut:
-            q.popleft()
-        if stamp_ns - self._start < self.window_ns:
-            return math.inf            # the window has not seen enough stamps to confirm anything
-        return q[0][1]
-
+        self.room()
+        return risk_step.max_update(self.t, self.v, self.ix, self.window_ns, int(stamp_ns), float(value))
 
     def peek(self, stamp_ns: int, value: float) -> float:
         """What ``update`` would return for this value, without changing the window."""
-        if value == math.inf:
-            return value                   # the largest whatever the window holds (no PNR now)
-        q = self._q
-        if self._start is None or (q and stamp_ns < q[-1][0]):
-            start, held = stamp_ns, []
-        else:
-            cut = stamp_ns - self.window_ns
-            start, held = self._start, [v for t, v in q if t >= cut]
-        if self.window_ns <= 0:
-            return value
-        if stamp_ns - start < self.window_ns:
-            return math.inf
-        return max(held + [value])
+        return risk_step.max_peek(self.t, self.v, self.ix, self.window_ns, int(stamp_ns), float(value))
 
 
 class Confirm:
@@ -122,11 +101,8 @@ class Confirm:
 
     def judged_roll(self, roll: float, roll_std: float) -> float:
         """The roll the figures are computed at: moved towards upright when the state is uncertain."""
-        excess = roll_std - math.radians(self.s.max_roll_std_deg) if math.isfinite(roll_std) else 0.0
-        if excess <= 0.0:
-            return roll
-        shrink = self.s.uncertain_shrink * excess
-        return math.copysign(max(abs(roll) - shrink, 0.0), roll)
+        return risk_step.judged_roll(float(roll), float(roll_std), math.radians(self.s.max_roll_std_deg),
+                                     float(self.s.uncertain_shrink))
 
     def time_to_pnr(self, stamp_ns: int, ttp: float) -> float:
         """The predicted time to the PNR that the levels see: the longest over the window."""

@@ -11,6 +11,10 @@ import math
 from dataclasses import dataclass
 from enum import IntEnum
 
+import numpy as np
+
+from rollover_monitor.risk import risk_step
+
 
 class Level(IntEnum):
     OK = 0
@@ -44,6 +48,12 @@ class Thresholds:
             if not getattr(self, name) >= 0:
                 raise ValueError(f'{name} must be non-negative')
 
+    def array(self) -> np.ndarray:
+        """The thresholds in ``risk_step``'s order (``TH_*``), for the compiled rules."""
+        return np.array([self.danger_margin_deg, self.warning_margin_deg, self.caution_margin_deg, self.danger_ttr_s,
+                         self.warning_ttr_s, self.caution_ttr_s, self.caution_rops_ratio, self.margin_hysteresis_deg,
+                         self.ttr_hysteresis_s, self.min_hold_s], dtype=float)
+
 
 def raw_level(th: Thresholds, margin_deg: float, ttr_s: float, energy_margin: float, rops_ratio: float,
               margin_bonus: float = 0.0, ttr_bonus: float = 0.0, pnr_s: float = math.inf) -> Level:
@@ -53,17 +63,8 @@ def raw_level(th: Thresholds, margin_deg: float, ttr_s: float, energy_margin: fl
     thresholds of CAUTION and WARNING but never raises DANGER: it is a forecast under the
     current commands (the driver may still ease the turn), while DANGER (a robot's stop) is
     for what the present state shows (margin, time to rollover, energy over the barrier)."""
-    m = margin_deg - margin_bonus
-    t = ttr_s - ttr_bonus
-    p = pnr_s - ttr_bonus
-    if m <= th.danger_margin_deg or t <= th.danger_ttr_s or energy_margin <= 0:
-        return Level.DANGER
-    if m <= th.warning_margin_deg or t <= th.warning_ttr_s or p <= th.warning_ttr_s:
-        return Level.WARNING
-    if m <= th.caution_margin_deg or t <= th.caution_ttr_s or p <= th.caution_ttr_s \
-            or rops_ratio > th.caution_rops_ratio:
-        return Level.CAUTION
-    return Level.OK
+    return _LEVELS[risk_step.raw_level(th.array(), float(margin_deg), float(ttr_s), float(energy_margin),
+                                       float(rops_ratio), float(margin_bonus), float(ttr_bonus), float(pnr_s))]
 
 
 class LevelMachine:
@@ -80,10 +81,28 @@ class LevelMachine:
     def __init__(self, thresholds: Thresholds):
         thresholds.validate()
         self.th = thresholds
-        self.level = Level.OK
-        self.since_ns: int | None = None
-        self.transitions = 0
-        self._risk: Level | None = None      # risk level before a fault (None: none judged yet)
+        self.th_array = thresholds.array()
+        # (level, hold start set, hold start, risk level kept through a fault set, that level,
+        # transitions): risk_step's layout, which the planar risk step updates in place
+        self.lv = np.zeros(6, dtype=np.int64)
+
+    @property
+    def level(self) -> Level:
+        return _LEVELS[self.lv[risk_step.LV_LEVEL]]
+
+    @property
+    def since_ns(self) -> int | None:
+        """Stamp the present level has been held since (None before the first step)."""
+        return int(self.lv[risk_step.LV_SINCE]) if self.lv[risk_step.LV_SINCE_SET] else None
+
+    @since_ns.setter
+    def since_ns(self, value: int | None) -> None:
+        self.lv[risk_step.LV_SINCE_SET] = value is not None
+        self.lv[risk_step.LV_SINCE] = 0 if value is None else int(value)
+
+    @property
+    def transitions(self) -> int:
+        return int(self.lv[risk_step.LV_TRANSITIONS])
 
     def peek(self, stamp_ns: int, margin_deg: float, ttr_s: float, energy_margin: float,
              rops_ratio: float, pnr_s: float = math.inf) -> Level:
@@ -103,36 +122,15 @@ class LevelMachine:
 
     def commit(self, decision: tuple) -> Level:
         """Take a decision of ``decide`` (made on this machine's present state) and publish its level."""
-        level = decision[0]
-        if level != self.level:
-            self.transitions += 1
-        self.level, self.since_ns, self._risk = decision
-        return level
+        return _LEVELS[risk_step.level_commit(self.lv, *decision)]
 
     def _decide(self, stamp_ns, margin_deg, ttr_s, energy_margin, rops_ratio, fault, pnr_s):
-        """(level, since_ns, risk level kept through a fault) after this step; changes nothing."""
-        level, since, risk = self.level, self.since_ns, self._risk
-        if since is not None and stamp_ns < since:
-            since = stamp_ns                  # a new time line: the hold restarts
-        if fault:
-            if level != Level.SENSOR_FAULT and since is not None:
-                risk = level
-            return Level.SENSOR_FAULT, stamp_ns, risk
-        target = raw_level(self.th, margin_deg, ttr_s, energy_margin, rops_ratio, pnr_s=pnr_s)
-        if since is None:
-            return target, stamp_ns, risk
-        if level == Level.SENSOR_FAULT:
-            # Leave the fault to the level in force before it (held anew), or higher.
-            return (target if risk is None else max(target, risk)), stamp_ns, None
-        if target >= level:
-            if target != level:
-                return target, stamp_ns, risk
-            return level, since, risk
-        if (stamp_ns - since) * 1e-9 >= self.th.min_hold_s:
-            # Fall only as far as the figures allow with the hysteresis band applied.
-            relaxed = raw_level(self.th, margin_deg, ttr_s, energy_margin,
-                                rops_ratio, margin_bonus=self.th.margin_hysteresis_deg,
-                                ttr_bonus=self.th.ttr_hysteresis_s, pnr_s=pnr_s)
-            if relaxed < level:
-                return relaxed, stamp_ns, risk
-        return level, since, risk
+        """(level, hold start set, hold start, kept risk level set, kept risk level) after this
+        step (``risk_step.level_decide``: rises at once; falls after the hold, by the hysteresis
+        band; a fault keeps the level in force and is left to it, or higher); changes nothing."""
+        level, *rest = risk_step.level_decide(self.lv, self.th_array, int(stamp_ns), float(margin_deg), float(ttr_s),
+                                              float(energy_margin), float(rops_ratio), bool(fault), float(pnr_s))
+        return (_LEVELS[level], *rest)
+
+
+_LEVELS = tuple(Level)

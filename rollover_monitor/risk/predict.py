@@ -103,17 +103,17 @@ class Predictor:
         self.axis = axis
         self.s = settings or PredictionSettings()
         s, ax = self.s, axis
-        self._constants = np.array([float(c) for c in (
+        self.constants = np.array([float(c) for c in (
             self._limit(), ax.tip_angle, ax.inertia, ax.mass, ax.arm, s.brake_decel, s.straighten_s,
             s.max_slope_change_deg_m, s.max_curvature, s.step_s, s.horizon_s, s.trend_hold_s, s.roll_hold_s,
             s.slope_tau_s, s.trend_tau_s)])
-        assert self._constants.size == predict_scan.N_PREDICT_CONSTS
+        assert self.constants.size == predict_scan.N_PREDICT_CONSTS
         predict_scan.warm_up()
-        self._trend = np.zeros(predict_scan.TREND_SIZE)
+        self.trend = np.zeros(predict_scan.TREND_SIZE)
         self.reset()
 
     def reset(self) -> None:
-        self._trend[:] = 0.0              # not started: the next step starts the trends afresh
+        self.trend[:] = 0.0              # not started: the next step starts the trends afresh
 
     def _limit(self) -> float:
         return self.axis.tip_angle - math.radians(self.s.axis_margin_deg)
@@ -124,8 +124,8 @@ class Predictor:
         if not self.s.enabled:
             return _NO_PREDICTION
         f = float
-        return Prediction(*predict_scan.predict_pnr(self._trend, int(stamp_ns), f(roll), f(roll_rate), f(speed),
-                                                    f(yaw_rate), f(pitch), self._constants))
+        return Prediction(*predict_scan.predict_pnr(self.trend, int(stamp_ns), f(roll), f(roll_rate), f(speed),
+                                                    f(yaw_rate), f(pitch), self.constants))
 
     def track(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
               pitch: float = 0.0) -> None:
@@ -134,5 +134,5 @@ class Predictor:
         step here, so the trends do not depend on how often ``update`` runs."""
         if self.s.enabled:
             f = float
-            predict_scan.track_trends(self._trend, int(stamp_ns), f(roll), f(roll_rate), f(speed), f(yaw_rate),
-                                      f(pitch), self._constants)
+            predict_scan.track_trends(self.trend, int(stamp_ns), f(roll), f(roll_rate), f(speed), f(yaw_rate),
+                                      f(pitch), self.constants)

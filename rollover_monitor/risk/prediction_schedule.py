@@ -14,46 +14,46 @@ Stamps only, no wall clock: the same inputs give the same runs, live or replayed
 """
 from __future__ import annotations
 
-import math
+import numpy as np
 
+from rollover_monitor.risk import risk_step
 from rollover_monitor.risk.predict import Prediction, Predictor
 
 
 class PredictionSchedule:
-    """The predictor of one monitor, run on a grid of stamps and held between runs."""
+    """The predictor of one monitor, run on a grid of stamps and held between runs. Its state
+    lives in two small arrays (``risk_step.schedule_get``, which the planar risk step also calls)."""
 
     def __init__(self, predictor: Predictor, period_ns: int):
         self.predictor = predictor
-        self.period_ns = max(int(period_ns), 1)
-        self.runs = 0                        # look-aheads run (the other steps held one)
-        self.held = False                    # whether the last ``get`` returned a held prediction
-        self._pred: Prediction | None = None
-        self._pred_ns = 0
-        self._next_ns: int | None = None
+        # (a prediction held, its stamp, next run set, next run, runs, last get held, period)
+        self.sc = np.zeros(7, dtype=np.int64)
+        self.sc[risk_step.SC_PERIOD] = max(int(period_ns), 1)
+        self.pf = np.zeros(5)                # the held prediction (Prediction's fields)
+
+    @property
+    def period_ns(self) -> int:
+        return int(self.sc[risk_step.SC_PERIOD])
+
+    @property
+    def runs(self) -> int:
+        """Look-aheads run (the other steps held one)."""
+        return int(self.sc[risk_step.SC_RUNS])
+
+    @property
+    def held(self) -> bool:
+        """Whether the last ``get`` returned a held prediction."""
+        return bool(self.sc[risk_step.SC_HELD])
 
     def reset(self) -> None:
         """Forget the held prediction (after a fault: the next step looks ahead afresh)."""
-        self._pred = self._next_ns = None
+        self.sc[risk_step.SC_HAS_PRED] = self.sc[risk_step.SC_HAS_NEXT] = 0
 
     def get(self, stamp_ns: int, roll: float, roll_rate: float, speed: float, yaw_rate: float,
             pitch: float = 0.0, fresh: bool = False) -> Prediction:
         """The prediction for this step: a fresh look-ahead when due (or asked for), else the
         held one counted down to ``stamp_ns``."""
-        nxt, pred = self._next_ns, self._pred
-        due = (fresh or pred is None or nxt is None or stamp_ns >= nxt
-               or stamp_ns < nxt - 2 * self.period_ns)          # a new time line
-        if not due:
-            self.held = True
-            self.predictor.track(stamp_ns, roll, roll_rate, speed, yaw_rate, pitch)
-            ttp = pred.time_to_pnr_s
-            if not 0.0 < ttp < math.inf:
-                return pred                      # no PNR ahead, or past it: nothing to count down
-            ttp = max(ttp - (stamp_ns - self._pred_ns) * 1e-9, 0.0)
-            return Prediction(ttp, pred.safe_speed_factor, pred.max_yaw_rate, pred.ltr, pred.peak_ltr)
-        self.held = False
-        pred = self.predictor.update(stamp_ns, roll, roll_rate, speed, yaw_rate, pitch)
-        self.runs += 1
-        self._pred, self._pred_ns = pred, stamp_ns
-        half = self.period_ns // 2
-        self._next_ns = ((stamp_ns - half) // self.period_ns + 1) * self.period_ns + half
-        return pred
+        p = self.predictor
+        f = float
+        return Prediction(*risk_step.schedule_get(self.sc, self.pf, p.trend, p.constants, p.s.enabled, int(stamp_ns),
+                                                  f(roll), f(roll_rate), f(speed), f(yaw_rate), f(pitch), bool(fresh)))
