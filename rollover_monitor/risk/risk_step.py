@@ -17,8 +17,10 @@ The state layouts (the owning classes build them; nothing else reads them):
   stamp, runs, last get held, period); ``pf`` = the held prediction (time to the PNR, safe
   speed factor, max yaw rate, LTR, peak LTR).
 
-Every rule is the one the classes document; ``test/test_risk_step.py`` runs the planar step
-against the rules called one at a time, and the monitor's tests run through it.
+Every rule is the one the classes document; ``test/test_risk_step.py`` checks the windows and
+the level machine against plain Python statements of their rules (deques, None) on random
+sequences, and the planar step composes them as ``assess``'s 3D path does (the monitor's and the
+replay's tests run through it).
 """
 from __future__ import annotations
 
