@@ -19,7 +19,7 @@ $(VENV)/.installed: requirements.txt setup.py msgs/install_msgs.py msgs/rollover
 	# setup.cfg puts the executables in lib/rollover_monitor (where ros2 run looks); link them into bin.
 	for f in $(VENV)/lib/rollover_monitor/*; do ln -sf "$$(realpath $$f)" $(VENV)/bin/; done
 	# compile the numba kernels once (filter step, model step, risk figures, look-ahead) into their caches
-	$(VENV)/bin/python -c "from rollover_monitor.estimation import imu_step; from rollover_monitor.risk import figures, predict_scan; imu_step.warm_up(); figures.warm_up(); predict_scan.warm_up()"
+	$(VENV)/bin/python -c "from rollover_monitor.estimation import imu_step; from rollover_monitor.risk import figures, predict_scan, risk_step; imu_step.warm_up(); figures.warm_up(); predict_scan.warm_up(); risk_step.warm_up()"
 	touch $@
 
 env: $(VENV)/.installed

@@ -365,7 +365,8 @@ class Monitor:
     def _assess(self, stamp, now, source, accepted, reason, events) -> MonitorOutput:
         fault = self.fault_reason(now)
         est = self.filter.state()
-        old = self.risk.levels.level if self.last is not None else None
+        last = self.last
+        old = last.level if last is not None else None      # the level machine's level before this step
         if fault:
             risk = self.risk.assess(now, 0.0, 0.0, 0.0, 0.0, fault=True, fault_reason=fault)
         else:

@@ -184,3 +184,29 @@ def test_level_machine_follows_the_rule():
         assert got == ref.update(stamp, m, t, e, r, fault, p)
         assert (lm.level, lm.since_ns, lm.transitions) == (ref.level, ref.since, ref.transitions)
     assert ref.transitions > 100
+
+
+def test_the_rules_are_compiled_when_an_assessor_is_built():
+    """No step pays for compilation: building an assessor loads (or compiles) every rule for the
+    types its callers give, and steps (usual, fault, the classes' own calls) compile nothing new."""
+    from rollover_monitor.paths import default_tractor_file
+    from rollover_monitor.risk import risk_step
+    from rollover_monitor.risk.assess import RiskAssessor
+    from rollover_monitor.tractor import load_tractor
+
+    ra = RiskAssessor(load_tractor(default_tractor_file()))
+    rules = [getattr(risk_step, n) for n in ('planar_step', 'level_step', 'rate_update', 'max_update', 'max_peek',
+                                             'level_decide', 'level_commit', 'raw_level', 'schedule_get',
+                                             'speed_advice', 'judged_roll')]
+    before = {f.__name__: len(f.signatures) for f in rules}
+    assert all(before.values()), before
+    t = 1_000_000_000
+    for k in range(300):
+        t += 5_000_000
+        ra.assess(t, 0.3 + 0.001 * k, 0.05, 2.0, 0.1, roll_std=0.01)
+    ra.assess(t + 5_000_000, 0.0, 0.0, 0.0, 0.0, fault=True, fault_reason='imu silent')
+    ra.assess(t + 10_000_000, 0.3, 0.0, 2.0, 0.1)
+    ra.schedule.get(t + 15_000_000, 0.3, 0.0, 2.0, 0.1)
+    ra.confirm.judged_roll(0.3, 0.1)
+    ra.levels.peek(t + 20_000_000, 30.0, math.inf, 100.0, 0.1)
+    assert {f.__name__: len(f.signatures) for f in rules} == before

@@ -208,7 +208,7 @@ class Estimate(NamedTuple):
     long_accel: float
     lateral_accel: float
     lateral_specific_force: float
-    gyro_bias: np.ndarray
+    gyro_bias: tuple           # (x, y, z) rad/s
     roll_std: float
     roll_rate_std: float
     pitch_std: float
@@ -392,12 +392,12 @@ class RollFilter:
                 stamp_ns=self._stamp, initialised=False, roll=nan, pitch=nan, roll_rate=nan,
                 pitch_rate=nan, yaw_rate=nan, roll_angle_rate=nan, speed=nan, long_accel=nan,
                 lateral_accel=nan, lateral_specific_force=self._last_fy,
-                gyro_bias=np.full(3, nan), roll_std=nan, roll_rate_std=nan, pitch_std=nan,
+                gyro_bias=(nan, nan, nan), roll_std=nan, roll_rate_std=nan, pitch_std=nan,
                 speed_std=nan)
         (roll, pitch, p, q, r, roll_dot, v, a, lat, roll_std, rate_std, pitch_std, speed_std,
-         slip) = imu_step.estimate_values(self._ekf.x, self._ekf.P, _MIN_COS_PITCH)
+         slip, bias) = imu_step.estimate_values(self._ekf.x, self._ekf.P, _MIN_COS_PITCH)
         return Estimate(self._stamp, True, roll, pitch, p, q, r, roll_dot, v, a, lat, self._last_fy,
-                        self._ekf.x[I_BX:I_BZ + 1, 0].copy(), roll_std, rate_std, pitch_std, speed_std, slip)
+                        bias, roll_std, rate_std, pitch_std, speed_std, slip)
 
     def nis_means(self) -> dict:
         """Time-averaged NIS of every gated input over the object's life (NaN before a sample).

@@ -286,7 +286,7 @@ def imu_values_step(x, P, extra, rate_m1, rate_m2, accel_m1, accel_m2, gx, gy, g
 def estimate_values(x, P, min_cos):
     """The estimate's derived figures in one call, as ``RollFilter.state`` reports them: (roll,
     pitch, p, q, r, Euler roll rate, v, a, v r, roll std, roll-rate std, pitch std, speed std,
-    slip)."""
+    slip, (gyro biases x, y, z))."""
     roll, pitch = x[_ROLL, 0], x[_PITCH, 0]
     p, q, r, v = x[_P, 0], x[_Q, 0], x[_R, 0], x[_V, 0]
     cp = math.cos(pitch)
@@ -294,7 +294,7 @@ def estimate_values(x, P, min_cos):
     roll_dot = p + (math.sin(pitch) / cp) * (q * math.sin(roll) + r * math.cos(roll))
     return (roll, pitch, p, q, r, roll_dot, v, x[_A, 0], v * r, math.sqrt(max(P[_ROLL, _ROLL], 0.0)),
             math.sqrt(max(P[_P, _P], 0.0)), math.sqrt(max(P[_PITCH, _PITCH], 0.0)),
-            math.sqrt(max(P[_V, _V], 0.0)), x[_S, 0])
+            math.sqrt(max(P[_V, _V], 0.0)), x[_S, 0], (x[_BX, 0], x[_BY, 0], x[_BZ, 0]))
 
 
 # what a CAN value measures (RollFilter._scalar_model)

@@ -173,19 +173,22 @@ class RiskAssessor:
             pm.room()
         p = self.predictor
         (sign, tilt, margin, energy_margin, ttr, tilt_rate, e_rops, continuous, ratio, margin_deg, level, vmax, stop,
-         ttp, safe, ltr) = risk_step.planar_step(
+         ttp, safe, ltr, quiet) = risk_step.planar_step(
             self._k, t.e_rops, t.continuous, rw.t, rw.a, rw.ix, pm.t, pm.v, pm.ix, lm.lv, lm.th_array, sch.sc,
             sch.pf, p.trend, p.constants, stamp_ns, float(roll), float(roll_rate), float(speed), float(yaw_rate),
             float(pitch), float(long_accel), float(roll_std))
         return self._figures(stamp_ns, sign, tilt, margin, energy_margin, ttr, e_rops, ratio, continuous,
-                             _LEVELS[level], vmax, stop, tilt_rate, ttp, safe, ltr, margin_deg)
+                             _LEVELS[level], vmax, stop, tilt_rate, ttp, safe, ltr, margin_deg, quiet)
 
     def _figures(self, stamp_ns, sign, tilt, margin, energy_margin, ttr, e_rops, ratio, continuous, level, vmax,
-                 stop, tilt_rate, ttp, safe, ltr, margin_deg) -> RiskFigures:
-        reasons = self._reasons(margin_deg, ttr, energy_margin, ratio)
-        if ttp <= self.levels.th.caution_ttr_s:
-            reasons.append(f'point of no return in {ttp:.2f} s '
-                           f'(slow to {safe:.0%} of the speed to avoid it)')
+                 stop, tilt_rate, ttp, safe, ltr, margin_deg, quiet=False) -> RiskFigures:
+        if quiet:
+            reasons = []
+        else:
+            reasons = self._reasons(margin_deg, ttr, energy_margin, ratio)
+            if ttp <= self.levels.th.caution_ttr_s:
+                reasons.append(f'point of no return in {ttp:.2f} s '
+                               f'(slow to {safe:.0%} of the speed to avoid it)')
         return RiskFigures(stamp_ns, 'right' if sign > 0 else 'left', math.degrees(tilt), math.degrees(margin),
                            energy_margin, ttr, e_rops, ratio, continuous, level, vmax, stop, reasons,
                            math.degrees(tilt_rate), ttp, safe, ltr)

@@ -305,7 +305,8 @@ def planar_step(k, e_tab, c_tab, rw_t, rw_a, rw_ix, pm_t, pm_v, pm_ix, lv, th, s
     """``RiskAssessor.assess`` for the planar tipping line, no fault: the roll trend, the judged
     roll, the figures (``figures.planar_figures``), then ``level_step``. Returns (sign, tilt,
     margin, energy margin, time to rollover, tilt rate, E_ROPS, continuous, ROPS ratio, margin
-    (deg), level, max speed, stop, time to the PNR (confirmed), safe speed factor, LTR)."""
+    (deg), level, max speed, stop, time to the PNR (confirmed), safe speed factor, LTR, no reason
+    to give)."""
     roll_rate = rate_update(rw_t, rw_a, rw_ix, np.int64(k[K_ROLL_WINDOW]), stamp, roll, roll_rate)
     roll = judged_roll(roll, roll_std, k[K_MAX_STD], k[K_SHRINK])
     sign, tilt, margin, energy_margin, ttr, tilt_rate, e_rops, continuous = figures.planar_figures(
@@ -316,8 +317,11 @@ def planar_step(k, e_tab, c_tab, rw_t, rw_a, rw_ix, pm_t, pm_v, pm_ix, lv, th, s
     level, vmax, stop, confirmed, safe, ltr = level_step(
         k, pm_t, pm_v, pm_ix, lv, th, sc, pf, trend, pconsts, stamp, roll, roll_rate, speed, yaw_rate, pitch, sign,
         margin_deg, ttr, energy_margin, ratio)
+    # no reason to give (``RiskAssessor._reasons``): the usual step builds no list of them
+    quiet = not (margin_deg <= th[TH_CAUTION_M] or ttr <= th[TH_CAUTION_T] or energy_margin <= 0
+                 or ratio > th[TH_ROPS] or confirmed <= th[TH_CAUTION_T])
     return (sign, tilt, margin, energy_margin, ttr, tilt_rate, e_rops, continuous, ratio, margin_deg, level,
-            vmax, stop, confirmed, safe, ltr)
+            vmax, stop, confirmed, safe, ltr, quiet)
 
 
 def window_grown(t, values, ix):
@@ -333,8 +337,16 @@ def window_grown(t, values, ix):
     return t2, v2
 
 
+_warm = False
+
+
 def warm_up() -> None:
-    """Load (or compile, the first time on a machine) the planar step for its array types."""
+    """Load (or compile, the first time on a machine) every rule for the types its callers give
+    (the planar step; the rules one at a time, as the 3D path, the fault path and the owning
+    classes call them), so that no step pays for compilation."""
+    global _warm
+    if _warm:
+        return
     figures.warm_up()
     predict_scan.warm_up()
     k = np.zeros(N_K)
@@ -342,12 +354,24 @@ def warm_up() -> None:
         0.8, 1.5, 1000.0, 1000.0, 0.1, 100.0, 1.0
     k[K_ROLL_WINDOW], k[K_PNR_WINDOW], k[K_PREDICT] = 2e8, 3e8, 1.0
     tab = np.zeros((4, 4))
-    ti, tf = np.zeros(8, dtype=np.int64), np.zeros(8)
     th = np.array([4.0, 10.0, 18.0, 1.0, 2.0, 3.0, 1.0, 2.0, 0.5, 1.0])
     sc = np.zeros(7, dtype=np.int64)
     sc[SC_PERIOD] = 20_000_000
-    planar_step(k, tab, tab, ti.copy(), tf.copy(), np.zeros(2, dtype=np.int64), ti.copy(), tf.copy(),
-                np.zeros(4, dtype=np.int64), np.zeros(6, dtype=np.int64), th, sc, np.zeros(5),
-                np.zeros(predict_scan.TREND_SIZE),
-                np.array([0.6, 0.8, 1000.0, 1000.0, 1.0, 2.45, 0.5, 1.5, 0.45, 0.15, 3.0, 1.0, 0.0, 1.0, 0.5]),
+    trend = np.zeros(predict_scan.TREND_SIZE)
+    pconsts = np.array([0.6, 0.8, 1000.0, 1000.0, 1.0, 2.45, 0.5, 1.5, 0.45, 0.15, 3.0, 1.0, 0.0, 1.0, 0.5])
+    ti, tf = np.zeros(8, dtype=np.int64), np.zeros(8)
+    ix2, ix4, lv = np.zeros(2, dtype=np.int64), np.zeros(4, dtype=np.int64), np.zeros(6, dtype=np.int64)
+    pf = np.zeros(5)
+    planar_step(k, tab, tab, ti, tf, ix2, ti.copy(), tf.copy(), ix4, lv, th, sc, pf, trend, pconsts,
                 1, 0.1, 0.0, 1.0, 0.0, 0.0, 0.0, 0.01)
+    level_step(k, ti, tf, ix4, lv, th, sc, pf, trend, pconsts, 2, 0.1, 0.0, 1.0, 0.0, 0.0, 1.0, 30.0, math.inf,
+               100.0, 0.1)
+    rate_update(ti, tf, ix2, 200_000_000, 3, 0.1, 0.0)
+    max_update(ti, tf, ix4, 300_000_000, 3, 1.0)
+    max_peek(ti, tf, ix4, 300_000_000, 4, 1.0)
+    level_commit(lv, *level_decide(lv, th, 5, 30.0, math.inf, 100.0, 0.1, True, math.inf))
+    raw_level(th, 30.0, math.inf, 100.0, 0.1, 0.0, 0.0, math.inf)
+    schedule_get(sc, pf, trend, pconsts, True, 6, 0.1, 0.0, 1.0, 0.0, 0.0, False)
+    speed_advice(k, 1, 0.1, 1.0, 0.1)
+    judged_roll(0.1, 0.01, 0.05, 2.0)
+    _warm = True
