@@ -20,6 +20,7 @@ from rollover_monitor.risk.stability import G, TipGeometry, TipGeometry3D
 from rollover_monitor.standards.oecd_code6 import rops_rating
 
 _LEVELS = tuple(Level)
+_new_figures = tuple.__new__            # a RiskFigures from all its fields at once (the usual step)
 
 
 @dataclass(frozen=True)
@@ -109,6 +110,7 @@ class RiskAssessor:
         k[rs.K_PREDICT] = 1.0 if self.predictor.s.enabled else 0.0
         k[rs.K_ROLL_WINDOW], k[rs.K_PNR_WINDOW] = w.roll_rate.window_ns, w.pnr.window_ns
         self._k = k
+        self._grow_windows()
 
     @classmethod
     def from_settings(cls, tractor, settings) -> 'RiskAssessor':
@@ -165,30 +167,41 @@ class RiskAssessor:
     def _planar(self, stamp_ns, roll, roll_rate, speed, yaw_rate, pitch, long_accel, roll_std) -> RiskFigures:
         """The planar tipping line's step in one compiled call (``risk_step.planar_step``: the same
         roll trend and figures as the 3D path above, the same ``level_step``, on the same state arrays)."""
-        c, lm, sch, t = self.confirm, self.levels, self.schedule, self.table
-        rw, pm = c.roll_rate, c.pnr
-        if rw.ix[1] + 2 > len(rw.t):
-            rw.room()
-        if pm.ix[1] + 2 > len(pm.t):
-            pm.room()
-        p = self.predictor
-        (sign, tilt, margin, energy_margin, ttr, tilt_rate, e_rops, continuous, ratio, margin_deg, level, vmax, stop,
-         ttp, safe, ltr, quiet) = risk_step.planar_step(
-            self._k, t.e_rops, t.continuous, rw.t, rw.a, rw.ix, pm.t, pm.v, pm.ix, lm.lv, lm.th_array, sch.sc,
-            sch.pf, p.trend, p.constants, stamp_ns, float(roll), float(roll_rate), float(speed), float(yaw_rate),
-            float(pitch), float(long_accel), float(roll_std))
-        return self._figures(stamp_ns, sign, tilt, margin, energy_margin, ttr, e_rops, ratio, continuous,
-                             _LEVELS[level], vmax, stop, tilt_rate, ttp, safe, ltr, margin_deg, quiet)
-
-    def _figures(self, stamp_ns, sign, tilt, margin, energy_margin, ttr, e_rops, ratio, continuous, level, vmax,
-                 stop, tilt_rate, ttp, safe, ltr, margin_deg, quiet=False) -> RiskFigures:
+        f = float
+        (sign, tilt_deg, margin_deg, energy_margin, ttr, tilt_rate_deg, e_rops, continuous, ratio, level, vmax, stop,
+         ttp, safe, ltr, quiet, grow) = risk_step.planar_step(
+            *self._planar_arrays, stamp_ns, f(roll), f(roll_rate), f(speed), f(yaw_rate), f(pitch), f(long_accel),
+            f(roll_std))
+        if grow:
+            self._grow_windows()
         if quiet:
             reasons = []
         else:
             reasons = self._reasons(margin_deg, ttr, energy_margin, ratio)
             if ttp <= self.levels.th.caution_ttr_s:
-                reasons.append(f'point of no return in {ttp:.2f} s '
-                               f'(slow to {safe:.0%} of the speed to avoid it)')
+                reasons.append(self._pnr_reason(ttp, safe))
+        return _new_figures(RiskFigures, (stamp_ns, 'right' if sign > 0 else 'left', tilt_deg, margin_deg,
+                                          energy_margin, ttr, e_rops, ratio, continuous, _LEVELS[level], vmax, stop,
+                                          reasons, tilt_rate_deg, ttp, safe, ltr))
+
+    def _grow_windows(self) -> None:
+        """Room for the next entry in the planar step's windows, and its arrays named again."""
+        c, lm, sch, t, p = self.confirm, self.levels, self.schedule, self.table, self.predictor
+        rw, pm = c.roll_rate, c.pnr
+        rw.room()
+        pm.room()
+        self._planar_arrays = (self._k, t.e_rops, t.continuous, rw.t, rw.a, rw.ix, pm.t, pm.v, pm.ix, lm.lv,
+                               lm.th_array, sch.sc, sch.pf, p.trend, p.constants)
+
+    @staticmethod
+    def _pnr_reason(ttp, safe) -> str:
+        return f'point of no return in {ttp:.2f} s (slow to {safe:.0%} of the speed to avoid it)'
+
+    def _figures(self, stamp_ns, sign, tilt, margin, energy_margin, ttr, e_rops, ratio, continuous, level, vmax,
+                 stop, tilt_rate, ttp, safe, ltr, margin_deg) -> RiskFigures:
+        reasons = self._reasons(margin_deg, ttr, energy_margin, ratio)
+        if ttp <= self.levels.th.caution_ttr_s:
+            reasons.append(self._pnr_reason(ttp, safe))
         return RiskFigures(stamp_ns, 'right' if sign > 0 else 'left', math.degrees(tilt), math.degrees(margin),
                            energy_margin, ttr, e_rops, ratio, continuous, level, vmax, stop, reasons,
                            math.degrees(tilt_rate), ttp, safe, ltr)

@@ -303,10 +303,11 @@ def level_step(k, pm_t, pm_v, pm_ix, lv, th, sc, pf, trend, pconsts, stamp, roll
 def planar_step(k, e_tab, c_tab, rw_t, rw_a, rw_ix, pm_t, pm_v, pm_ix, lv, th, sc, pf, trend, pconsts,
                 stamp, roll, roll_rate, speed, yaw_rate, pitch, long_accel, roll_std):
     """``RiskAssessor.assess`` for the planar tipping line, no fault: the roll trend, the judged
-    roll, the figures (``figures.planar_figures``), then ``level_step``. Returns (sign, tilt,
-    margin, energy margin, time to rollover, tilt rate, E_ROPS, continuous, ROPS ratio, margin
-    (deg), level, max speed, stop, time to the PNR (confirmed), safe speed factor, LTR, no reason
-    to give)."""
+    roll, the figures (``figures.planar_figures``), then ``level_step``. Returns (sign, tilt (deg),
+    margin (deg), energy margin, time to rollover, tilt rate (deg/s), E_ROPS, continuous, ROPS
+    ratio, level, max speed, stop, time to the PNR (confirmed), safe speed factor, LTR, no reason
+    to give, the windows must grow). The caller keeps room for one more entry in each window: at
+    the start (``window_grown``), then whenever the step says so."""
     roll_rate = rate_update(rw_t, rw_a, rw_ix, np.int64(k[K_ROLL_WINDOW]), stamp, roll, roll_rate)
     roll = judged_roll(roll, roll_std, k[K_MAX_STD], k[K_SHRINK])
     sign, tilt, margin, energy_margin, ttr, tilt_rate, e_rops, continuous = figures.planar_figures(
@@ -320,8 +321,10 @@ def planar_step(k, e_tab, c_tab, rw_t, rw_a, rw_ix, pm_t, pm_v, pm_ix, lv, th, s
     # no reason to give (``RiskAssessor._reasons``): the usual step builds no list of them
     quiet = not (margin_deg <= th[TH_CAUTION_M] or ttr <= th[TH_CAUTION_T] or energy_margin <= 0
                  or ratio > th[TH_ROPS] or confirmed <= th[TH_CAUTION_T])
-    return (sign, tilt, margin, energy_margin, ttr, tilt_rate, e_rops, continuous, ratio, margin_deg, level,
-            vmax, stop, confirmed, safe, ltr, quiet)
+    # the windows' arrays must grow before the next step (``window_grown``)
+    grow = rw_ix[1] + 2 > len(rw_t) or pm_ix[1] + 2 > len(pm_t)
+    return (sign, math.degrees(tilt), margin_deg, energy_margin, ttr, math.degrees(tilt_rate), e_rops, continuous,
+            ratio, level, vmax, stop, confirmed, safe, ltr, quiet, grow)
 
 
 def window_grown(t, values, ix):
