@@ -71,7 +71,24 @@ def test_shipped_demo_is_the_generators_output(rec):
     size = sum(p.stat().st_size for p in DEMO.iterdir())
     assert size < 3e6
     got = [(m.topic, m.msgtype, m.log_ns, m.raw) for m in BagReader(DEMO).messages()]
-    assert got == rec.messages
+    assert [g[:3] for g in got] == [r[:3] for r in rec.messages]
+    # The same bytes, but for the last bits of the generated IMU readings: numpy's sin and cos
+    # take SIMD paths that differ by CPU (AVX2 and AVX-512 machines differ by ~1e-11 relative
+    # in a few hundred of the 16,557 messages), so those messages must agree field by field.
+    differ = [(g, r) for g, r in zip(got, rec.messages) if g[3] != r[3]]
+    assert len(differ) < len(got) // 20
+    ts = bagmsg.typestore()
+    for g, r in differ:
+        assert g[1] == 'sensor_msgs/msg/Imu'
+        a, b = ts.deserialize_cdr(g[3], g[1]), ts.deserialize_cdr(r[3], r[1])
+        assert (a.header.stamp.sec, a.header.stamp.nanosec, a.header.frame_id) == \
+            (b.header.stamp.sec, b.header.stamp.nanosec, b.header.frame_id)
+        for name in ('orientation', 'angular_velocity', 'linear_acceleration'):
+            va, vb = getattr(a, name), getattr(b, name)
+            keys = 'xyzw' if name == 'orientation' else 'xyz'
+            assert [getattr(va, k) for k in keys] == pytest.approx([getattr(vb, k) for k in keys], rel=1e-9, abs=1e-12)
+        for name in ('orientation_covariance', 'angular_velocity_covariance', 'linear_acceleration_covariance'):
+            assert list(getattr(a, name)) == list(getattr(b, name))
     frames = [tuple(f) for f in read_log(DEMO_CAN)]
     assert frames == [tuple(f) for f in rec.can_frames]
 
