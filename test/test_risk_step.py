@@ -210,3 +210,27 @@ def test_the_rules_are_compiled_when_an_assessor_is_built():
     ra.confirm.judged_roll(0.3, 0.1)
     ra.levels.peek(t + 20_000_000, 30.0, math.inf, 100.0, 0.1)
     assert {f.__name__: len(f.signatures) for f in rules} == before
+
+
+def test_the_compiled_rules_get_plain_numbers(monkeypatch):
+    """A level reaches the compiled rules as an int, not as a ``Level`` (numba types an IntEnum
+    member through a slow Python path on every call: a fault step cost 25 us instead of 3 us)."""
+    from rollover_monitor.paths import default_tractor_file
+    from rollover_monitor.risk import risk_step
+    from rollover_monitor.risk.assess import RiskAssessor
+    from rollover_monitor.tractor import load_tractor
+
+    seen = []
+    for name in ('level_commit', 'level_decide', 'speed_advice', 'level_step', 'planar_step'):
+        fn = getattr(risk_step, name)
+
+        def spy(*args, _fn=fn):
+            seen.extend(type(a) for a in args)
+            return _fn(*args)
+        monkeypatch.setattr(risk_step, name, spy)
+    ra = RiskAssessor(load_tractor(default_tractor_file()))
+    t = 10**18
+    for k in range(50):
+        ra.assess(t + k * 5_000_000, 0.0, 0.0, 0.0, 0.0, fault=k % 10 == 0, fault_reason='imu silent')
+        ra.assess(t + k * 5_000_000 + 1, 0.5, 0.1, 3.0, 0.3)
+    assert seen and Level not in seen and all(not issubclass(tp, Level) for tp in seen)

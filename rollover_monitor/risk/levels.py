@@ -122,7 +122,8 @@ class LevelMachine:
 
     def commit(self, decision: tuple) -> Level:
         """Take a decision of ``decide`` (made on this machine's present state) and publish its level."""
-        return _LEVELS[risk_step.level_commit(self.lv, *decision)]
+        level, since_set, since, risk_set, risk = decision
+        return _LEVELS[risk_step.level_commit(self.lv, int(level), since_set, since, risk_set, risk)]
 
     def _decide(self, stamp_ns, margin_deg, ttr_s, energy_margin, rops_ratio, fault, pnr_s):
         """(level, hold start set, hold start, kept risk level set, kept risk level) after this
