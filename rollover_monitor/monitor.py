@@ -51,6 +51,8 @@ _QUANTITY_INPUT = {'roll': 'slope', 'pitch': 'slope', 'speed': 'speed', 'wheel_s
 _GATES = ('gyro', 'accel', 'can_roll', 'can_pitch', 'can_speed')
 # Reasons a sample is rejected before the filter sees it
 STAMP_REASONS = ('stamp_not_advancing', 'stamp_ahead', 'stamp_behind', 'wrong_frame')
+#: a MonitorOutput from all its fields at once (one per step), without the named tuple's Python-level constructor
+_new = tuple.__new__
 
 
 @dataclass
@@ -224,7 +226,7 @@ class Monitor:
         now = self._arrive(now_ns, now_ns)
         last = self.last
         if last is not None and last.level != Level.SENSOR_FAULT and not self.fault_reason(now):
-            out = MonitorOutput(now, last.level, last.risk, last.estimate, 'tick', True, 'ok', [], now)
+            out = _new(MonitorOutput, (now, last.level, last.risk, last.estimate, 'tick', True, 'ok', [], now))
             self.last = out
             return out
         return self._assess(now, now, 'tick', True, 'ok', [])
@@ -374,7 +376,7 @@ class Monitor:
         if old is not None and risk.level != old:
             self.level_changes.append((now, old, risk.level))
             events.append(f'level {old.name} -> {risk.level.name}')
-        out = MonitorOutput(stamp, risk.level, risk, est, source, accepted, reason, events, now)
+        out = _new(MonitorOutput, (stamp, risk.level, risk, est, source, accepted, reason, events, now))
         self.last = out
         return out
 

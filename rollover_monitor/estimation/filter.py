@@ -169,6 +169,11 @@ _SCALAR_KIND = {'roll': imu_step.ROLL, 'pitch': imu_step.PITCH, 'wheel_speed': i
 _NO_PARTS = MappingProxyType({})
 
 
+#: a named tuple from all its fields at once, without its Python-level constructor (the records
+#: of the usual steps, built once per sample)
+_new = tuple.__new__
+
+
 class UpdateResult(NamedTuple):
     """What one ``update_*`` call did (immutable; one per sample, so built cheaply).
 
@@ -396,8 +401,8 @@ class RollFilter:
                 speed_std=nan)
         (roll, pitch, p, q, r, roll_dot, v, a, lat, roll_std, rate_std, pitch_std, speed_std,
          slip, bias) = imu_step.estimate_values(self._ekf.x, self._ekf.P, _MIN_COS_PITCH)
-        return Estimate(self._stamp, True, roll, pitch, p, q, r, roll_dot, v, a, lat, self._last_fy,
-                        bias, roll_std, rate_std, pitch_std, speed_std, slip)
+        return _new(Estimate, (self._stamp, True, roll, pitch, p, q, r, roll_dot, v, a, lat, self._last_fy,
+                               bias, roll_std, rate_std, pitch_std, speed_std, slip))
 
     def nis_means(self) -> dict:
         """Time-averaged NIS of every gated input over the object's life (NaN before a sample).
@@ -624,7 +629,7 @@ class RollFilter:
         c['gyro_accepted'] += 1
         c['accel_accepted'] += 1
         c['imu_accepted'] += 1
-        return UpdateResult(True, 'ok', nis_g + nis_a, '', (), {'gyro': nis_g, 'accel': nis_a})
+        return _new(UpdateResult, (True, 'ok', nis_g + nis_a, '', (), {'gyro': nis_g, 'accel': nis_a}))
 
     def _compiled_scalar(self, quantity, name, stamp, value, var, lead) -> Optional[UpdateResult]:
         """The usual CAN value in one compiled call (imu_step.scalar_step); None when it needs the
@@ -648,7 +653,7 @@ class RollFilter:
         c[f'{name}_accepted'] += 1
         if quantity == 'wheel_speed' and abs(float(x[I_S, 0])) > cfg.slip_report_m_s:
             c['wheel_slip_samples'] += 1
-        return UpdateResult(True, 'ok', nis, '', (), {name: nis})
+        return _new(UpdateResult, (True, 'ok', nis, '', (), {name: nis}))
 
     def update_scalar(self, meas: ScalarMeasurement) -> UpdateResult:
         """Validate and fuse one CAN roll, pitch or speed value (see module docstring)."""

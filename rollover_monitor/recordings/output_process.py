@@ -141,6 +141,7 @@ class OutputProcess:
                                  name='replay-output', daemon=True)
         self._events = events_r
         self._buf: list = []
+        self._run = 0                    # copies of messages as read, not yet in _buf (``copy``)
         self._keys: set = set()
         self._data = data_w
         self._result = result_r
@@ -170,14 +171,33 @@ class OutputProcess:
         dict must not change after the call (the replay builds a new one for every message)."""
         self._queue(topic, msgtype, stamp_ns, fields)
 
-    def copy(self, topic: str, msgtype: str, stamp_ns: int) -> None:
-        """Keep the next message the helper read (``source``) in the bag as `topic`, at `stamp_ns`,
-        where ``write`` would write it (the helper makes its connection, from the bag's definition)."""
-        buf = self._buf
+    def copy(self, topic: str, msgtype: str, stamp_ns: int, read_topic: str | None = None) -> None:
+        """Keep the next message the helper read (``source``) in the bag as `topic`, at `stamp_ns`
+        (its bag time), where ``write`` would write it (the helper makes its connection, from the
+        bag's definition). A message kept as it was read (`topic` is its `read_topic`) joins a run
+        of such copies, sent as one record ``(None, None, count, None)`` before the next write:
+        the helper writes the next `count` messages it read, each under its own topic and time."""
+        t = bag_time(self.path, self.storage, topic, stamp_ns)      # refused here, as write refuses it
         self._keys.add((topic, msgtype))
-        buf.append((topic, msgtype, bag_time(self.path, self.storage, topic, stamp_ns), None))
+        if topic == read_topic and t == stamp_ns:
+            self._run += 1
+            if self._run >= CHUNK_RECORDS:
+                self._end_run()
+            return
+        self._end_run()
+        buf = self._buf
+        buf.append((topic, msgtype, t, None))
         if len(buf) >= CHUNK_RECORDS:
             self._send_records()
+
+    def _end_run(self) -> None:
+        """The run of copies so far as one record (``copy``), before any other record."""
+        if self._run:
+            buf = self._buf
+            buf.append((None, None, self._run, None))
+            self._run = 0
+            if len(buf) >= CHUNK_RECORDS:
+                self._send_records()
 
     def events(self):
         """The input bag's events, as the helper reads them (``source``; see the module docstring)."""
@@ -205,6 +225,7 @@ class OutputProcess:
         self.closed = True
         if self._events is not None:
             self._events.close()           # events not taken (a replay stopped early): the reader stops
+        self._end_run()
         if self._buf:
             self._send_records()
         self._send((_CLOSE,))
@@ -255,6 +276,8 @@ class OutputProcess:
     # ------------------------------------------------------------ internals
     def _queue(self, topic, msgtype, stamp_ns, payload, info=None):
         """Queue one record: the bytes (``write``) or the plain fields (``write_fields``)."""
+        if self._run:
+            self._end_run()
         buf = self._buf
         key = (topic, msgtype)
         if key not in self._keys:
@@ -487,6 +510,12 @@ def _helper(data, result, ours, path, storage, events=None, source=None):
                 break
             t0 = perf()
             for topic, msgtype, stamp, raw in msg:
+                if topic is None:                    # a run of `stamp` messages this process read, kept as read
+                    for _ in range(stamp):
+                        m = take()
+                        write(m.topic, m.msgtype, m.log_ns, m.raw, m.info)
+                        n += 1
+                    continue
                 if stamp is None:
                     connect(topic, msgtype, raw)
                     continue

@@ -133,13 +133,20 @@ class TopicCounts:
 class Series:
     """Time series of the published outputs (for the report plots and the summary), compact arrays.
 
-    The stamps (``t_ns``) in an int64 array, exact; the other ``NAMES``, one row per step, in one
-    flat ``array('d')`` (one ``extend`` per step, not eleven appends). The columns
-    (``series.t_ns``, ...) are numpy arrays cut from them when read."""
+    The stamps (``t_ns``) in an int64 array, exact; the other figures, one row per step, in one
+    flat ``array('d')`` (one ``extend`` per step), as the step gives them: roll and pitch in
+    radians, the tilt unsigned with its side. The columns (``series.t_ns``, ``series.roll_deg``,
+    ...) are numpy arrays made from them when read: the angles in degrees (``np.degrees``, the same
+    values as ``math.degrees``), the tilt signed (+ towards the right side) and NaN where it is not
+    finite."""
 
     NAMES = ('t_ns', 'level', 'roll_deg', 'pitch_deg', 'tilt_deg', 'static_margin_deg', 'energy_margin_j',
              'time_to_rollover_s', 'rops_energy_j', 'rops_energy_ratio', 'speed_mps', 'max_speed_mps')
-    _COLUMN = {n: k for k, n in enumerate(NAMES[1:])}
+    # the stored row: level, roll (rad), pitch (rad), left (1.0: the tilt leans left), tilt (deg,
+    # unsigned), then the other NAMES as they are
+    _ROW = ('level', 'roll', 'pitch', 'left', 'tilt', 'static_margin_deg', 'energy_margin_j', 'time_to_rollover_s',
+            'rops_energy_j', 'rops_energy_ratio', 'speed_mps', 'max_speed_mps')
+    _COLUMN = {n: k for k, n in enumerate(_ROW)}
 
     def __init__(self):
         self._t = array('q')
@@ -148,26 +155,27 @@ class Series:
         self.acc_t_ns, self.acc_roll_deg = array('d'), array('d')
 
     def add(self, out):
-        r, e = out.risk, out.estimate
-        tilt = r.tilt_deg if r.side != 'left' else -r.tilt_deg          # signed: + towards the right side
-        nan = math.nan
-        if e.initialised:
-            roll, pitch, speed = math.degrees(e.roll), math.degrees(e.pitch), e.speed
-        else:
-            roll = pitch = speed = nan
+        r, e = out.risk, out.estimate           # an estimate not initialised has NaN roll, pitch and speed
         self._t.append(out.stamp_ns)
-        self._rows.extend((int(r.level), roll, pitch, tilt if math.isfinite(tilt) else nan,
-                           r.static_margin_deg, r.energy_margin_j, r.time_to_rollover_s, r.expected_rops_energy_j,
-                           r.rops_energy_ratio, speed, r.recommended_max_speed))
+        self._rows.extend((r.level, e.roll, e.pitch, r.side == 'left', r.tilt_deg, r.static_margin_deg,
+                           r.energy_margin_j, r.time_to_rollover_s, r.expected_rops_energy_j, r.rops_energy_ratio,
+                           e.speed, r.recommended_max_speed))
+
+    def _column(self, name):
+        return np.frombuffer(self._rows, dtype=float).reshape(-1, len(self._ROW))[:, self._COLUMN[name]].copy()
 
     def __getattr__(self, name):
         if name == 't_ns':
             return np.frombuffer(self._t, dtype=np.int64).copy()
-        k = type(self)._COLUMN.get(name)
-        if k is None:
-            raise AttributeError(name)
-        n = len(self.NAMES) - 1
-        return np.frombuffer(self._rows, dtype=float).reshape(-1, n)[:, k].copy()
+        if name in ('roll_deg', 'pitch_deg'):
+            return np.degrees(self._column(name[:-4]))
+        if name == 'tilt_deg':
+            tilt = self._column('tilt')
+            tilt = np.where(self._column('left') != 0.0, -tilt, tilt)
+            return np.where(np.isfinite(tilt), tilt, np.nan)
+        if name in self._COLUMN and name not in ('roll', 'pitch', 'left', 'tilt'):
+            return self._column(name)
+        raise AttributeError(name)
 
     def as_dict(self) -> dict:
         """Every column by name (plain arrays, e.g. to send to another process)."""
@@ -537,7 +545,7 @@ class Replayer:
         """Keep a bag message in the output bag (and the black box, with its type's definition
         for a passed-through topic) under `name`."""
         if self.read_in_helper:
-            self.writer.copy(name, m.msgtype, m.log_ns)     # the helper read it and holds its bytes
+            self.writer.copy(name, m.msgtype, m.log_ns, m.topic)     # the helper read it and holds its bytes
             return
         self.writer.write(name, m.msgtype, m.log_ns, m.raw, m.info)
         if self.blackbox is not None:
