@@ -44,9 +44,10 @@ Reading the bag in the helper (``source``, a :class:`BagSource`): the helper als
 input bag, in a thread of its own (``_Reader``), and sends the replay its events in chunks through
 a third pipe (:meth:`OutputProcess.events`): ``bag_events.decoded_events`` of the bag, with each
 message's bytes left out (``BagMessage`` with ``raw`` and ``info`` None). It keeps the bytes, and
-the replay keeps a message in the output bag with :meth:`OutputProcess.copy` (a record
-``(topic, msgtype, bag time, None)``) where it would write it: the helper writes the message it read
-next, so the writes are the same calls in the same order and the bag is byte-identical. The
+the replay keeps a message in the output bag with :meth:`OutputProcess.copy` where it would write
+it (a record ``(topic, msgtype, bag time, None)``, or, for a run of messages kept as they were read,
+one record ``(None, None, count, None)``): the helper writes the messages it read next, so the
+writes are the same calls in the same order and the bag is byte-identical. The
 replay's process then never reads, parses or pickles the recording's bytes. The end of the bag
 comes as a last chunk: the end, the ``DamagedRecordingError`` the reader raised (rebuilt here with
 its figures) or what else stopped the reading (``bag_events.ReadFailure``, named as raised), so
