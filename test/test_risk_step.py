@@ -197,7 +197,7 @@ def test_the_rules_are_compiled_when_an_assessor_is_built():
     ra = RiskAssessor(load_tractor(default_tractor_file()))
     rules = [getattr(risk_step, n) for n in ('planar_step', 'level_step', 'rate_update', 'max_update', 'max_peek',
                                              'level_decide', 'level_commit', 'raw_level', 'schedule_get',
-                                             'speed_advice', 'judged_roll')]
+                                             'speed_advice', 'judged_roll', 'reason_flags')]
     before = {f.__name__: len(f.signatures) for f in rules}
     assert all(before.values()), before
     t = 1_000_000_000

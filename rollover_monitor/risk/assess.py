@@ -157,29 +157,26 @@ class RiskAssessor:
         margin_deg = math.degrees(margin)
         c, lm, sch, p = self.confirm, self.levels, self.schedule, self.predictor
         c.pnr.room()
-        level, vmax, stop, ttp, safe, ltr = risk_step.level_step(
+        level, vmax, stop, ttp, safe, ltr, flags = risk_step.level_step(
             self._k, c.pnr.t, c.pnr.v, c.pnr.ix, lm.lv, lm.th_array, sch.sc, sch.pf, p.trend, p.constants, int(stamp_ns),
             float(roll), float(roll_rate), float(speed), float(yaw_rate), float(pitch), sign, margin_deg, float(ttr),
             float(energy_margin), float(ratio))
-        return self._figures(stamp_ns, sign, tilt, margin, energy_margin, ttr, e_rops, ratio, bool(continuous),
-                             _LEVELS[level], vmax, stop, tilt_rate, ttp, safe, ltr, margin_deg)
+        return RiskFigures(stamp_ns, 'right' if sign > 0 else 'left', math.degrees(tilt), margin_deg, energy_margin,
+                           ttr, e_rops, ratio, bool(continuous), _LEVELS[level], vmax, stop,
+                           self._reasons(flags, margin_deg, ttr, ratio, ttp, safe), math.degrees(tilt_rate), ttp,
+                           safe, ltr)
 
     def _planar(self, stamp_ns, roll, roll_rate, speed, yaw_rate, pitch, long_accel, roll_std) -> RiskFigures:
         """The planar tipping line's step in one compiled call (``risk_step.planar_step``: the same
         roll trend and figures as the 3D path above, the same ``level_step``, on the same state arrays)."""
         f = float
         (sign, tilt_deg, margin_deg, energy_margin, ttr, tilt_rate_deg, e_rops, continuous, ratio, level, vmax, stop,
-         ttp, safe, ltr, quiet, grow) = risk_step.planar_step(
+         ttp, safe, ltr, flags, grow) = risk_step.planar_step(
             *self._planar_arrays, stamp_ns, f(roll), f(roll_rate), f(speed), f(yaw_rate), f(pitch), f(long_accel),
             f(roll_std))
         if grow:
             self._grow_windows()
-        if quiet:
-            reasons = []
-        else:
-            reasons = self._reasons(margin_deg, ttr, energy_margin, ratio)
-            if ttp <= self.levels.th.caution_ttr_s:
-                reasons.append(self._pnr_reason(ttp, safe))
+        reasons = self._reasons(flags, margin_deg, ttr, ratio, ttp, safe) if flags else []
         return _new_figures(RiskFigures, (stamp_ns, 'right' if sign > 0 else 'left', tilt_deg, margin_deg,
                                           energy_margin, ttr, e_rops, ratio, continuous, _LEVELS[level], vmax, stop,
                                           reasons, tilt_rate_deg, ttp, safe, ltr))
@@ -194,27 +191,17 @@ class RiskAssessor:
                                lm.th_array, sch.sc, sch.pf, p.trend, p.constants)
 
     @staticmethod
-    def _pnr_reason(ttp, safe) -> str:
-        return f'point of no return in {ttp:.2f} s (slow to {safe:.0%} of the speed to avoid it)'
-
-    def _figures(self, stamp_ns, sign, tilt, margin, energy_margin, ttr, e_rops, ratio, continuous, level, vmax,
-                 stop, tilt_rate, ttp, safe, ltr, margin_deg) -> RiskFigures:
-        reasons = self._reasons(margin_deg, ttr, energy_margin, ratio)
-        if ttp <= self.levels.th.caution_ttr_s:
-            reasons.append(self._pnr_reason(ttp, safe))
-        return RiskFigures(stamp_ns, 'right' if sign > 0 else 'left', math.degrees(tilt), math.degrees(margin),
-                           energy_margin, ttr, e_rops, ratio, continuous, level, vmax, stop, reasons,
-                           math.degrees(tilt_rate), ttp, safe, ltr)
-
-    def _reasons(self, margin_deg, ttr, energy_margin, ratio):
-        th = self.levels.th
-        out = []
-        if margin_deg <= th.caution_margin_deg:
+    def _reasons(flags, margin_deg, ttr, ratio, ttp, safe) -> list:
+        """The reasons ``risk_step.reason_flags`` found, in words."""
+        rs, out = risk_step, []
+        if flags & rs.R_MARGIN:
             out.append(f'static margin {margin_deg:.1f} deg')
-        if ttr <= th.caution_ttr_s:
+        if flags & rs.R_TTR:
             out.append(f'time to rollover {ttr:.2f} s')
-        if energy_margin <= 0:
+        if flags & rs.R_ENERGY:
             out.append('kinetic energy exceeds the tipping barrier')
-        if ratio > th.caution_rops_ratio:
+        if flags & rs.R_ROPS:
             out.append(f'expected ROPS energy {ratio:.2f} x rating')
+        if flags & rs.R_PNR:
+            out.append(f'point of no return in {ttp:.2f} s (slow to {safe:.0%} of the speed to avoid it)')
         return out

@@ -47,6 +47,8 @@ SC_HAS_PRED, SC_PRED_NS, SC_HAS_NEXT, SC_NEXT_NS, SC_RUNS, SC_HELD, SC_PERIOD = 
 K_TIP, K_ARM, K_INERTIA, K_MASS, K_SLOPE_STEP, K_KE_STEP, K_RATING, K_MAX_STD, K_SHRINK, K_MAX_SPEED, \
     K_CAUTION_FACTOR, K_WARNING_SPEED, K_ALLOWED, K_TAN_ALLOWED, K_PREDICT, K_ROLL_WINDOW, K_PNR_WINDOW = range(17)
 N_K = 17
+# the reasons a step gives (``reason_flags``; worded by ``RiskAssessor._reasons``)
+R_MARGIN, R_TTR, R_ENERGY, R_ROPS, R_PNR = 1, 2, 4, 8, 16
 
 
 # ---------------------------------------------------------------- windows (confirm.py)
@@ -265,12 +267,31 @@ def judged_roll(roll, roll_std, max_std, shrink):
 
 # ---------------------------------------------------------------- the step
 @njit(cache=True)
+def reason_flags(th, margin_deg, ttr, energy_margin, ratio, ttp):
+    """Which reasons the figures give (``R_*`` bits): each figure at or past its CAUTION bound
+    (the static margin, the time to rollover, the energy over the barrier, the expected ROPS
+    energy, the predicted time to the point of no return)."""
+    flags = 0
+    if margin_deg <= th[TH_CAUTION_M]:
+        flags |= R_MARGIN
+    if ttr <= th[TH_CAUTION_T]:
+        flags |= R_TTR
+    if energy_margin <= 0:
+        flags |= R_ENERGY
+    if ratio > th[TH_ROPS]:
+        flags |= R_ROPS
+    if ttp <= th[TH_CAUTION_T]:
+        flags |= R_PNR
+    return flags
+
+
+@njit(cache=True)
 def level_step(k, pm_t, pm_v, pm_ix, lv, th, sc, pf, trend, pconsts, stamp, roll, roll_rate, speed, yaw_rate,
                pitch, sign, margin_deg, ttr, energy_margin, ratio):
     """What follows a step's figures (``RiskAssessor.assess``): the look-ahead (held or fresh:
-    fresh when a held one would change the level), the confirmed time to the PNR, the level and
-    the speed advice. Returns (level, max speed, stop, time to the PNR (confirmed), safe speed
-    factor, LTR)."""
+    fresh when a held one would change the level), the confirmed time to the PNR, the level, the
+    speed advice and the reasons. Returns (level, max speed, stop, time to the PNR (confirmed),
+    safe speed factor, LTR, ``reason_flags``)."""
     enabled = k[K_PREDICT] != 0.0
     pnr_window = np.int64(k[K_PNR_WINDOW])
     ttp, safe, max_r, ltr, peak = schedule_get(sc, pf, trend, pconsts, enabled, stamp, roll, roll_rate, speed,
@@ -296,7 +317,7 @@ def level_step(k, pm_t, pm_v, pm_ix, lv, th, sc, pf, trend, pconsts, stamp, roll
     vmax, stop = speed_advice(k, level, roll, sign, yaw_rate)
     if confirmed <= th[TH_CAUTION_T] and not stop:
         vmax = min(vmax, safe * max(speed, 0.0))
-    return level, vmax, stop, confirmed, safe, ltr
+    return level, vmax, stop, confirmed, safe, ltr, reason_flags(th, margin_deg, ttr, energy_margin, ratio, confirmed)
 
 
 @njit(cache=True)
@@ -305,8 +326,8 @@ def planar_step(k, e_tab, c_tab, rw_t, rw_a, rw_ix, pm_t, pm_v, pm_ix, lv, th, s
     """``RiskAssessor.assess`` for the planar tipping line, no fault: the roll trend, the judged
     roll, the figures (``figures.planar_figures``), then ``level_step``. Returns (sign, tilt (deg),
     margin (deg), energy margin, time to rollover, tilt rate (deg/s), E_ROPS, continuous, ROPS
-    ratio, level, max speed, stop, time to the PNR (confirmed), safe speed factor, LTR, no reason
-    to give, the windows must grow). The caller keeps room for one more entry in each window: at
+    ratio, level, max speed, stop, time to the PNR (confirmed), safe speed factor, LTR,
+    ``reason_flags``, the windows must grow). The caller keeps room for one more entry in each window: at
     the start (``window_grown``), then whenever the step says so."""
     roll_rate = rate_update(rw_t, rw_a, rw_ix, np.int64(k[K_ROLL_WINDOW]), stamp, roll, roll_rate)
     roll = judged_roll(roll, roll_std, k[K_MAX_STD], k[K_SHRINK])
@@ -315,16 +336,13 @@ def planar_step(k, e_tab, c_tab, rw_t, rw_a, rw_ix, pm_t, pm_v, pm_ix, lv, th, s
         e_tab, c_tab, k[K_SLOPE_STEP], k[K_KE_STEP])
     ratio = e_rops / k[K_RATING]
     margin_deg = math.degrees(margin)
-    level, vmax, stop, confirmed, safe, ltr = level_step(
+    level, vmax, stop, confirmed, safe, ltr, reasons = level_step(
         k, pm_t, pm_v, pm_ix, lv, th, sc, pf, trend, pconsts, stamp, roll, roll_rate, speed, yaw_rate, pitch, sign,
         margin_deg, ttr, energy_margin, ratio)
-    # no reason to give (``RiskAssessor._reasons``): the usual step builds no list of them
-    quiet = not (margin_deg <= th[TH_CAUTION_M] or ttr <= th[TH_CAUTION_T] or energy_margin <= 0
-                 or ratio > th[TH_ROPS] or confirmed <= th[TH_CAUTION_T])
     # the windows' arrays must grow before the next step (``window_grown``)
     grow = rw_ix[1] + 2 > len(rw_t) or pm_ix[1] + 2 > len(pm_t)
     return (sign, math.degrees(tilt), margin_deg, energy_margin, ttr, math.degrees(tilt_rate), e_rops, continuous,
-            ratio, level, vmax, stop, confirmed, safe, ltr, quiet, grow)
+            ratio, level, vmax, stop, confirmed, safe, ltr, reasons, grow)
 
 
 def window_grown(t, values, ix):
@@ -374,6 +392,7 @@ def warm_up() -> None:
     max_peek(ti, tf, ix4, 300_000_000, 4, 1.0)
     level_commit(lv, *level_decide(lv, th, 5, 30.0, math.inf, 100.0, 0.1, True, math.inf))
     raw_level(th, 30.0, math.inf, 100.0, 0.1, 0.0, 0.0, math.inf)
+    reason_flags(th, 30.0, math.inf, 100.0, 0.1, math.inf)
     schedule_get(sc, pf, trend, pconsts, True, 6, 0.1, 0.0, 1.0, 0.0, 0.0, False)
     speed_advice(k, 1, 0.1, 1.0, 0.1)
     judged_roll(0.1, 0.01, 0.05, 2.0)
