@@ -156,7 +156,7 @@ def test_a_failed_figure_process_is_named(bag, module_tractor, tmp_path, monkeyp
     with pytest.raises(OutputProcessError) as info:
         replay(bag, tmp_path / 'out', tractor=module_tractor, writer_process=True)
     text = str(info.value)
-    assert 'while drawing the report' in text and 'the process drawing overview.png, margins.png' in text
+    assert 'while drawing the report' in text and f'the process drawing {", ".join(output_process.FORKED_FIGURES)}' in text
     if how == 'killed':
         assert 'was killed by signal 9' in text
     else:

@@ -418,14 +418,15 @@ class Replayer:
         if isinstance(self.writer, OutputProcess):
             # The helper draws the report after closing the bag (matplotlib imported there
             # meanwhile; two of the six figures, half of the drawing, in a forked child); its
-            # failure raises OutputProcessError here.
+            # failure raises OutputProcessError here. The summary is built while it draws.
             self.writer.send_report(report)
-            helper = self.writer.finish()
             pngs = report_paths(report['report_dir'])
+            summary = build_summary(self, reader, bag_path, can_name, decoder, error, out_dir, bb_paths, pngs)
+            helper = self.writer.finish()
         else:
             from rollover_monitor.plots.recording import plot_report
             pngs = plot_report(**report)
-        summary = build_summary(self, reader, bag_path, can_name, decoder, error, out_dir, bb_paths, pngs)
+            summary = build_summary(self, reader, bag_path, can_name, decoder, error, out_dir, bb_paths, pngs)
         text = write_summary(summary, out_dir)
         wall = time.perf_counter() - wall0
         files = [out_dir / 'output_bag', *pngs, out_dir / 'summary.json', out_dir / 'summary.txt', *bb_paths]
