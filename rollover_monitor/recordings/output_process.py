@@ -82,8 +82,8 @@ PIPE_BYTES = 1 << 20          # Linux pipe buffer asked for (the unprivileged ma
 JOIN_TIMEOUT_S = 10.0
 #: the report figures the helper draws in a forked child while it draws the other four: two of
 #: the six, about half of the drawing time (each figure timed alone on the benchmark bag's
-#: series, 19 Dec: overview 0.25-0.36 s, levels 0.05-0.06 s, the other four 0.36-0.38 s together)
-FORKED_FIGURES = ('overview.png', 'time_to_rollover.png')   # about half of the drawing: 0.41 of 0.84 CPU s on the benchmark bag
+#: series, 22 Dec: overview 0.32 s, time to rollover 0.09 s, the other four 0.43 s together)
+FORKED_FIGURES = ('overview.png', 'time_to_rollover.png')
 _CLOSE = 'close'
 _FINISH = 'finish'
 

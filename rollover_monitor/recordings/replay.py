@@ -415,18 +415,19 @@ class Replayer:
                       can=(self.series.can_t_ns, self.series.can_roll_deg),
                       accel=(self.series.acc_t_ns, self.series.acc_roll_deg))
         helper = None
-        if isinstance(self.writer, OutputProcess):
+        drawn_in_helper = isinstance(self.writer, OutputProcess)
+        if drawn_in_helper:
             # The helper draws the report after closing the bag (matplotlib imported there
             # meanwhile; two of the six figures, half of the drawing, in a forked child); its
-            # failure raises OutputProcessError here. The summary is built while it draws.
+            # failure raises OutputProcessError at `finish`. The summary is built while it draws.
             self.writer.send_report(report)
             pngs = report_paths(report['report_dir'])
-            summary = build_summary(self, reader, bag_path, can_name, decoder, error, out_dir, bb_paths, pngs)
-            helper = self.writer.finish()
         else:
             from rollover_monitor.plots.recording import plot_report
             pngs = plot_report(**report)
-            summary = build_summary(self, reader, bag_path, can_name, decoder, error, out_dir, bb_paths, pngs)
+        summary = build_summary(self, reader, bag_path, can_name, decoder, error, out_dir, bb_paths, pngs)
+        if drawn_in_helper:
+            helper = self.writer.finish()
         text = write_summary(summary, out_dir)
         wall = time.perf_counter() - wall0
         files = [out_dir / 'output_bag', *pngs, out_dir / 'summary.json', out_dir / 'summary.txt', *bb_paths]

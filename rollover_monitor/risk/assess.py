@@ -11,7 +11,7 @@ import numpy as np
 from rollover_monitor.physics.model import RolloverModel
 from rollover_monitor.risk import heading_tilt, risk_step
 from rollover_monitor.risk.confirm import Confirm, WarningSettings
-from rollover_monitor.risk.levels import Level, LevelMachine, Thresholds
+from rollover_monitor.risk.levels import LEVELS, Level, LevelMachine, Thresholds
 from rollover_monitor.risk.predict import PredictionSettings, Predictor, TipAxis
 from rollover_monitor.risk.prediction_schedule import PredictionSchedule
 from rollover_monitor.risk.rops_table import RopsEnergyTable
@@ -19,7 +19,6 @@ from rollover_monitor.physics.axis3d import SIDES, planar_section
 from rollover_monitor.risk.stability import G, TipGeometry, TipGeometry3D
 from rollover_monitor.standards.oecd_code6 import rops_rating
 
-_LEVELS = tuple(Level)
 _new_figures = tuple.__new__            # a RiskFigures from all its fields at once (the usual step)
 
 
@@ -158,11 +157,11 @@ class RiskAssessor:
         c, lm, sch, p = self.confirm, self.levels, self.schedule, self.predictor
         c.pnr.room()
         level, vmax, stop, ttp, safe, ltr, flags = risk_step.level_step(
-            self._k, c.pnr.t, c.pnr.v, c.pnr.ix, lm.lv, lm.th_array, sch.sc, sch.pf, p.trend, p.constants, int(stamp_ns),
+            self._k, c.pnr.t, c.pnr.values, c.pnr.ix, lm.lv, lm.th_array, sch.sc, sch.pf, p.trend, p.constants, int(stamp_ns),
             float(roll), float(roll_rate), float(speed), float(yaw_rate), float(pitch), sign, margin_deg, float(ttr),
             float(energy_margin), float(ratio))
         return RiskFigures(stamp_ns, 'right' if sign > 0 else 'left', math.degrees(tilt), margin_deg, energy_margin,
-                           ttr, e_rops, ratio, bool(continuous), _LEVELS[level], vmax, stop,
+                           ttr, e_rops, ratio, bool(continuous), LEVELS[level], vmax, stop,
                            self._reasons(flags, margin_deg, ttr, ratio, ttp, safe), math.degrees(tilt_rate), ttp,
                            safe, ltr)
 
@@ -178,7 +177,7 @@ class RiskAssessor:
             self._grow_windows()
         reasons = self._reasons(flags, margin_deg, ttr, ratio, ttp, safe) if flags else []
         return _new_figures(RiskFigures, (stamp_ns, 'right' if sign > 0 else 'left', tilt_deg, margin_deg,
-                                          energy_margin, ttr, e_rops, ratio, continuous, _LEVELS[level], vmax, stop,
+                                          energy_margin, ttr, e_rops, ratio, continuous, LEVELS[level], vmax, stop,
                                           reasons, tilt_rate_deg, ttp, safe, ltr))
 
     def _grow_windows(self) -> None:
@@ -187,7 +186,7 @@ class RiskAssessor:
         rw, pm = c.roll_rate, c.pnr
         rw.room()
         pm.room()
-        self._planar_arrays = (self._k, t.e_rops, t.continuous, rw.t, rw.a, rw.ix, pm.t, pm.v, pm.ix, lm.lv,
+        self._planar_arrays = (self._k, t.e_rops, t.continuous, rw.t, rw.values, rw.ix, pm.t, pm.values, pm.ix, lm.lv,
                                lm.th_array, sch.sc, sch.pf, p.trend, p.constants)
 
     @staticmethod

@@ -36,50 +36,50 @@ class WarningSettings:
     uncertain_shrink: float = 2.0       # roll moved towards upright by this times the std beyond the bound
 
 
-class WindowRate:
-    """Rate of an angle over the last ``window_s`` of stamps (the instantaneous rate until the
-    window has half filled, and again after the clock runs backwards). The window lives in two
-    arrays (``risk_step.rate_update``, which the planar risk step also calls)."""
+class _Window:
+    """A window of stamps in arrays: stamps ``t`` (int64), values ``values``, ``ix`` (the first
+    entry, the entries, then what the rule keeps), the layout of ``risk_step``'s window rules."""
 
-    def __init__(self, window_s: float):
+    def __init__(self, window_s: float, n_ix: int):
         self.window_ns = int(round(window_s * 1e9))
         self.t = np.zeros(64, dtype=np.int64)
-        self.a = np.zeros(64)
-        self.ix = np.zeros(2, dtype=np.int64)      # first entry, entries
+        self.values = np.zeros(64)
+        self.ix = np.zeros(n_ix, dtype=np.int64)
 
     def room(self) -> None:
         """Arrays that can take one more entry (``risk_step.window_grown``)."""
         if self.ix[1] + 2 > len(self.t):
-            self.t, self.a = risk_step.window_grown(self.t, self.a, self.ix)
+            self.t, self.values = risk_step.window_grown(self.t, self.values, self.ix)
+
+
+class WindowRate(_Window):
+    """Rate of an angle over the last ``window_s`` of stamps (the instantaneous rate until the
+    window has half filled, and again after the clock runs backwards). The values are the angles
+    (``risk_step.rate_update``, which the planar risk step also calls)."""
+
+    def __init__(self, window_s: float):
+        super().__init__(window_s, 2)              # first entry, entries
 
     def update(self, stamp_ns: int, angle: float, rate: float) -> float:
         self.room()
-        return risk_step.rate_update(self.t, self.a, self.ix, self.window_ns, int(stamp_ns), float(angle),
+        return risk_step.rate_update(self.t, self.values, self.ix, self.window_ns, int(stamp_ns), float(angle),
                                      float(rate))
 
 
-class WindowMax:
-    """Largest value over the last ``window_s`` of stamps (a monotonic queue in two arrays:
+class WindowMax(_Window):
+    """Largest value over the last ``window_s`` of stamps (a monotonic queue in the arrays:
     ``risk_step.max_update`` / ``max_peek``, which the planar risk step also calls)."""
 
     def __init__(self, window_s: float):
-        self.window_ns = int(round(window_s * 1e9))
-        self.t = np.zeros(64, dtype=np.int64)
-        self.v = np.zeros(64)
-        self.ix = np.zeros(4, dtype=np.int64)      # first entry, entries, started, start stamp
-
-    def room(self) -> None:
-        """Arrays that can take one more entry (``risk_step.window_grown``)."""
-        if self.ix[1] + 2 > len(self.t):
-            self.t, self.v = risk_step.window_grown(self.t, self.v, self.ix)
+        super().__init__(window_s, 4)              # first entry, entries, started, start stamp
 
     def update(self, stamp_ns: int, value: float) -> float:
         self.room()
-        return risk_step.max_update(self.t, self.v, self.ix, self.window_ns, int(stamp_ns), float(value))
+        return risk_step.max_update(self.t, self.values, self.ix, self.window_ns, int(stamp_ns), float(value))
 
     def peek(self, stamp_ns: int, value: float) -> float:
         """What ``update`` would return for this value, without changing the window."""
-        return risk_step.max_peek(self.t, self.v, self.ix, self.window_ns, int(stamp_ns), float(value))
+        return risk_step.max_peek(self.t, self.values, self.ix, self.window_ns, int(stamp_ns), float(value))
 
 
 class Confirm:
@@ -103,11 +103,3 @@ class Confirm:
         """The roll the figures are computed at: moved towards upright when the state is uncertain."""
         return risk_step.judged_roll(float(roll), float(roll_std), math.radians(self.s.max_roll_std_deg),
                                      float(self.s.uncertain_shrink))
-
-    def time_to_pnr(self, stamp_ns: int, ttp: float) -> float:
-        """The predicted time to the PNR that the levels see: the longest over the window."""
-        return self.pnr.update(stamp_ns, ttp)
-
-    def peek_time_to_pnr(self, stamp_ns: int, ttp: float) -> float:
-        """What ``time_to_pnr`` would return, without recording the value."""
-        return self.pnr.peek(stamp_ns, ttp)

@@ -24,6 +24,10 @@ class Level(IntEnum):
     SENSOR_FAULT = 4
 
 
+#: the levels by value (the compiled rules give ints)
+LEVELS = tuple(Level)
+
+
 @dataclass(frozen=True)
 class Thresholds:
     """When each level starts. Margins in degrees, times in seconds (defaults: config/monitor.yaml)."""
@@ -63,7 +67,7 @@ def raw_level(th: Thresholds, margin_deg: float, ttr_s: float, energy_margin: fl
     thresholds of CAUTION and WARNING but never raises DANGER: it is a forecast under the
     current commands (the driver may still ease the turn), while DANGER (a robot's stop) is
     for what the present state shows (margin, time to rollover, energy over the barrier)."""
-    return _LEVELS[risk_step.raw_level(th.array(), float(margin_deg), float(ttr_s), float(energy_margin),
+    return LEVELS[risk_step.raw_level(th.array(), float(margin_deg), float(ttr_s), float(energy_margin),
                                        float(rops_ratio), float(margin_bonus), float(ttr_bonus), float(pnr_s))]
 
 
@@ -88,7 +92,7 @@ class LevelMachine:
 
     @property
     def level(self) -> Level:
-        return _LEVELS[self.lv[risk_step.LV_LEVEL]]
+        return LEVELS[self.lv[risk_step.LV_LEVEL]]
 
     @property
     def since_ns(self) -> int | None:
@@ -123,7 +127,7 @@ class LevelMachine:
     def commit(self, decision: tuple) -> Level:
         """Take a decision of ``decide`` (made on this machine's present state) and publish its level."""
         level, since_set, since, risk_set, risk = decision
-        return _LEVELS[risk_step.level_commit(self.lv, int(level), since_set, since, risk_set, risk)]
+        return LEVELS[risk_step.level_commit(self.lv, int(level), since_set, since, risk_set, risk)]
 
     def _decide(self, stamp_ns, margin_deg, ttr_s, energy_margin, rops_ratio, fault, pnr_s):
         """(level, hold start set, hold start, kept risk level set, kept risk level) after this
@@ -131,7 +135,5 @@ class LevelMachine:
         band; a fault keeps the level in force and is left to it, or higher); changes nothing."""
         level, *rest = risk_step.level_decide(self.lv, self.th_array, int(stamp_ns), float(margin_deg), float(ttr_s),
                                               float(energy_margin), float(rops_ratio), bool(fault), float(pnr_s))
-        return (_LEVELS[level], *rest)
+        return (LEVELS[level], *rest)
 
-
-_LEVELS = tuple(Level)

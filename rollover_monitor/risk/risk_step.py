@@ -6,10 +6,10 @@ of two dozen small Python calls, which cost more than their arithmetic).
 
 The state layouts (the owning classes build them; nothing else reads them):
 
-* a rate window (``WindowRate``): stamps ``t`` (int64) and angles ``a`` of the window from index
-  ``ix[0]``, ``ix[1]`` of them (moved to the front when they reach the end); the owner grows
-  the arrays before they fill (``window_grown``);
-* a max window (``WindowMax``): stamps ``t``, values ``v`` (a decreasing run), ``ix`` = (first,
+* a rate window (``WindowRate``): stamps ``t`` (int64) and angles ``values`` of the window from
+  index ``ix[0]``, ``ix[1]`` of them (moved to the front when they reach the end); the owner
+  grows the arrays before they fill (``window_grown``);
+* a max window (``WindowMax``): stamps ``t``, ``values`` (a decreasing run), ``ix`` = (first,
   count, started, start stamp);
 * the level machine: ``lv`` = (level, hold start set, hold start, risk level kept through a
   fault set, that level, transitions); ``th`` = the thresholds (``TH_*``);
@@ -239,7 +239,8 @@ def schedule_get(sc, pf, trend, pconsts, enabled, stamp, roll, roll_rate, speed,
 # ---------------------------------------------------------------- speed advice (assess.py)
 @njit(cache=True)
 def speed_advice(k, level, roll, sign, yaw_rate):
-    """``RiskAssessor._speed``: (max speed, stop request) for the level and the turn."""
+    """The speed advice of ``RiskAssessor.assess``: (max speed, stop request) for the level and
+    the turn."""
     if level >= _DANGER:
         return 0.0, True
     vmax = k[K_MAX_SPEED]
