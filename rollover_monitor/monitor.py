@@ -134,6 +134,9 @@ class Monitor:
         # (state, timeout) of each required input: the usual step finds them all valid at once
         self._required_states = tuple((self.inputs[n], self._timeout_ns[n]) for n in self._required_inputs)
         self._window_ns = int(round(pol.stamp_window_s * 1e9))
+        # what the usual IMU step reads (``_usual_imu``)
+        self._imu, self._imu_frame = self.inputs['imu'], settings.imu_frame
+        self._imu_timeout_ns, self._imu_hz = self._timeout_ns['imu'], self.expected_hz['imu']
         self.last: MonitorOutput | None = None
         self.clock_ns: int | None = None
         self.time_resets = 0
@@ -148,6 +151,9 @@ class Monitor:
     # ---------------------------------------------------------------- inputs
     def update_imu(self, sample: ImuSample, arrival_ns: int | None = None, frame_id: str | None = None) -> MonitorOutput:
         """One IMU sample that arrived at `arrival_ns` on the monitor clock (None: at its stamp)."""
+        out = self._usual_imu(sample, arrival_ns, frame_id)
+        if out is not None:
+            return out
         raw_stamp = sample.stamp_ns
         now = self._arrive(raw_stamp, arrival_ns)
         st = self.inputs['imu']
@@ -173,32 +179,85 @@ class Monitor:
         self._count('imu', st, alive, reason, stamp, now)
         return self._assess(now if stamp is None else stamp, now, 'imu', res.accepted, reason, events)
 
+    def _usual_imu(self, sample, arrival_ns, frame_id) -> MonitorOutput | None:
+        """The usual IMU step in one function: the steps ``update_imu`` takes below (the clock,
+        the frame and stamp checks, the filter, the gates, the counts), then the assessment, for
+        a sample with an int stamp in the window and after the last one, on a clock that did not
+        jump back, that the filter fuses whole (``RollFilter.usual_imu``). None, with nothing
+        changed, for any other sample: ``update_imu`` takes it (``test_monitor_lane.py``: the same
+        outputs either way)."""
+        stamp = sample.stamp_ns
+        t = stamp if arrival_ns is None else arrival_ns
+        clock = self.clock_ns
+        if type(t) is not int or type(stamp) is not int or clock is None or t < clock - CLOCK_JUMP_NS or stamp < 0:
+            return None
+        now = t if t > clock else clock
+        want = self._imu_frame
+        if want and frame_id is not None and frame_id != want:
+            return None
+        st = self._imu
+        off = stamp - now
+        last_stamp = st.last_stamp_ns
+        if off > self._window_ns or -off > self._window_ns or (last_stamp is not None and stamp <= last_stamp):
+            return None
+        if not self.filter.usual_imu(sample):
+            return None
+        # _arrive, _stamp_check
+        self.clock_ns = now
+        st.offset_ns = off
+        lo = st.offset_min_ns
+        if lo is None:
+            st.offset_min_ns = st.offset_max_ns = off
+        elif off < lo:
+            st.offset_min_ns = off
+        elif off > st.offset_max_ns:
+            st.offset_max_ns = off
+        # _gates (gyro and accel fused: their streaks end), the offset, _count
+        streak = self._gate_streak
+        if streak['gyro'] or streak['accel']:
+            streak['gyro'] = streak['accel'] = 0
+        self._imu_offset_ns = off
+        st.received += 1
+        st.accepted += 1
+        last_valid = st.last_valid_ns
+        if last_valid is None or now - last_valid > self._imu_timeout_ns:
+            st.valid_since_ns = now
+        st.last_valid_ns = now
+        hz = self._imu_hz
+        if last_stamp is not None and hz > 0:
+            periods = (stamp - last_stamp) * 1e-9 * hz
+            if periods > 1.5:
+                st.missed += int(round(periods)) - 1
+        st.last_stamp_ns = stamp
+        return self._assess(stamp, now, 'imu', True, 'ok', [])
+
     def update_measurement(self, meas: ScalarMeasurement, arrival_ns: int | None = None) -> MonitorOutput:
         """A decoded CAN value. Speed may come as 'wheel_speed' or 'ground_speed': ground speed
         (no wheel slip) is preferred; a wheel speed arriving while a ground speed is fresh is
         processed but not fused (counted as 'superseded')."""
-        name = _QUANTITY_INPUT.get(meas.quantity, 'slope')
-        now = self._arrive(meas.stamp_ns, arrival_ns)
+        quantity, raw_stamp = meas.quantity, meas.stamp_ns
+        name = _QUANTITY_INPUT.get(quantity, 'slope')
+        now = self._arrive(raw_stamp, arrival_ns)
         st = self.inputs[name]
-        if _stamp_int(meas.stamp_ns) is not None:
-            off = int(meas.stamp_ns) - now
+        s = _stamp_int(raw_stamp)
+        if s is not None:
+            off = s - now
             st.offset_ns = off
             st.offset_min_ns = off if st.offset_min_ns is None else min(st.offset_min_ns, off)
             st.offset_max_ns = off if st.offset_max_ns is None else max(st.offset_max_ns, off)
             if abs(off) > self._window_ns:
-                return self._reject(name, st, now, 'stamp_ahead' if off > 0 else 'stamp_behind', meas.stamp_ns)
-        stamp = _stamp_int(meas.stamp_ns)
-        stamp = now if stamp is None else stamp
-        if meas.quantity == 'wheel_speed' and self._ground_speed_fresh(now):
+                return self._reject(name, st, now, 'stamp_ahead' if off > 0 else 'stamp_behind', raw_stamp)
+        stamp = now if s is None else s
+        if quantity == 'wheel_speed' and self._ground_speed_fresh(now):
             self._count(name, st, True, 'superseded', stamp, now)
             return self._assess(stamp, now, name, True, 'superseded', [])
-        ground = meas.quantity == 'ground_speed'
+        ground = quantity == 'ground_speed'
         # wheel speed carries the slip, ground speed not: the filter takes both under their names.
         # CAN values are stamped on the node clock; the filter runs on the IMU's stamps: place
         # the value on the IMU's time line by the IMU's current stamp offset.
         imu_off = self._imu_offset_ns
-        if imu_off and _stamp_int(meas.stamp_ns) is not None and meas.stamp_ns + imu_off >= 0:
-            meas = ScalarMeasurement(int(meas.stamp_ns) + imu_off, meas.quantity, meas.value, getattr(meas, 'variance', None))
+        if imu_off and s is not None and s + imu_off >= 0:
+            meas = _new(ScalarMeasurement, (s + imu_off, quantity, meas.value, getattr(meas, 'variance', None)))
         res = self.filter.update_scalar(meas)
         if res.accepted and ground:
             self._last_ground_speed_ns = now
@@ -352,9 +411,10 @@ class Monitor:
     def fault_reason(self, now_ns: int) -> str:
         """'' when every required input is valid at `now_ns` and the estimator initialised, else
         why not (the reasons ``_absent`` gives, joined)."""
-        valid = self._valid
-        for st, timeout in self._required_states:      # the usual step: all valid, no text built
-            if not valid(st, timeout, now_ns):
+        hold = self._hold_ns
+        for st, timeout in self._required_states:      # the usual step: all valid (``_valid``), no text built
+            last = st.last_valid_ns
+            if last is None or now_ns - last > timeout or now_ns - st.valid_since_ns < hold:
                 break
         else:
             if self.filter.initialised:
@@ -369,10 +429,15 @@ class Monitor:
         est = self.filter.state()
         last = self.last
         old = last.level if last is not None else None      # the level machine's level before this step
+        assessor = self.risk
         if fault:
-            risk = self.risk.assess(now, 0.0, 0.0, 0.0, 0.0, fault=True, fault_reason=fault)
+            risk = assessor.assess(now, 0.0, 0.0, 0.0, 0.0, fault=True, fault_reason=fault)
+        elif assessor.geo3d is None:        # the planar tipping line: its step straight away
+            rr, p, a = est.roll_angle_rate, est.pitch, est.long_accel
+            risk = assessor.planar(now, est.roll, rr if math.isfinite(rr) else est.roll_rate, est.speed, est.yaw_rate,
+                                   p if math.isfinite(p) else 0.0, a if math.isfinite(a) else 0.0, est.roll_std)
         else:
-            risk = self.risk.assess(now, *_risk_args(est))
+            risk = assessor.assess(now, *_risk_args(est))
         if old is not None and risk.level != old:
             self.level_changes.append((now, old, risk.level))
             events.append(f'level {old.name} -> {risk.level.name}')

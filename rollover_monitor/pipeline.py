@@ -112,12 +112,14 @@ class Pipeline:
         st = self._stats
         st.steps += 1
         msgs = self.schedule.after_tick(out) if tick else self.schedule.after_update(out)
-        if self.extra_diagnostics is not None:
+        if msgs:
+            if self.extra_diagnostics is not None:
+                for item in msgs:
+                    if item[0] == topics.DIAGNOSTICS:
+                        item[3]['status'].extend(conversions.status_fields(d) for d in self.extra_diagnostics())
+            outputs = st.outputs
             for item in msgs:
-                if item[0] == topics.DIAGNOSTICS:
-                    item[3]['status'].extend(conversions.status_fields(d) for d in self.extra_diagnostics())
-        for item in msgs:
-            st.outputs[item[0]] = st.outputs.get(item[0], 0) + 1
+                outputs[item[0]] = outputs.get(item[0], 0) + 1
         step = Step(out, msgs)
         old, new = self.level, out.level
         if old is not None and new != old:

@@ -164,6 +164,9 @@ _RECOVERY_STATES = {
 _MIN_COS_PITCH = 1e-3
 _SCALAR_KIND = {'roll': imu_step.ROLL, 'pitch': imu_step.PITCH, 'wheel_speed': imu_step.WHEEL_SPEED,
                 'speed': imu_step.SPEED, 'ground_speed': imu_step.SPEED}
+#: the fused input of each CAN quantity, and its counters' names: (input, '<input>_streak', '<input>_accepted')
+_SCALAR_INPUT = {q: (n, f'{n}_streak', f'{n}_accepted')
+                 for q in (*QUANTITIES, *SPEED_KINDS) for n in ('can_speed' if q in SPEED_KINDS else 'can_' + q,)}
 
 
 _NO_PARTS = MappingProxyType({})
@@ -190,6 +193,11 @@ class UpdateResult(NamedTuple):
     detail: str = ''
     gated: tuple = ()
     nis_parts: Mapping = _NO_PARTS
+
+
+def _fused(nis_g, nis_a) -> UpdateResult:
+    """The result of an IMU sample whose gyro and accel were both fused."""
+    return _new(UpdateResult, (True, 'ok', nis_g + nis_a, '', (), {'gyro': nis_g, 'accel': nis_a}))
 
 
 class Estimate(NamedTuple):
@@ -450,9 +458,9 @@ class RollFilter:
     def update_imu(self, sample: ImuSample) -> UpdateResult:
         """Validate, (re)initialise or predict to ``sample.stamp_ns``, fuse gyro and accel."""
         if self._initialised and self.compiled_step and not self.reference_update and type(sample) is ImuSample:
-            done = self._values_step(sample)
-            if done is not None:
-                return done
+            nis = self._values_step(sample)
+            if nis is not None:
+                return _fused(*nis)
         parsed = self._parse_imu(sample)
         if isinstance(parsed, str):
             self.counters['imu_invalid'] += 1
@@ -553,15 +561,25 @@ class RollFilter:
                                                       accel, r_gyro, r_accel, dt_ns * 1e-9, self._imu_pack)
         if status != imu_step.OK:
             return None                    # nothing written: the Python path takes the sample
-        return self._compiled_done(stamp, dt_ns, nis_g, nis_a)
+        self._compiled_done(stamp, dt_ns, nis_g, nis_a)
+        return _fused(nis_g, nis_a)
 
-    def _values_step(self, sample: ImuSample) -> Optional[UpdateResult]:
+    def usual_imu(self, sample) -> bool:
+        """``update_imu`` for the usual sample, without its record: True when an initialised
+        filter fused `sample` in one compiled call (``_values_step``: checked, fused, counted,
+        as ``update_imu`` would with the result 'ok', both inputs fused, none gated); False, with
+        nothing changed, for any other sample (then ``update_imu`` takes it)."""
+        return (self._initialised and self.compiled_step and not self.reference_update and type(sample) is ImuSample
+                and self._values_step(sample) is not None)
+
+    def _values_step(self, sample: ImuSample) -> Optional[tuple]:
         """The usual sample of an initialised filter in one compiled call, from the shells' form
         (an int stamp, gyro and accel as lists of three floats, covariances the filter has seen
         on the previous sample): ``_parse_imu``'s checks of the readings run in the compiled call
         (``imu_step.imu_values_step``), the rest here. None for anything else, or for what the
         compiled call declines (an invalid reading, a gate, a fault); then nothing has changed
-        and the full path takes the sample: it validates, counts and explains as before."""
+        and the full path takes the sample: it validates, counts and explains as before.
+        Returns the (gyro, accel) NIS of a fused sample."""
         stamp, gyro, accel = sample.stamp_ns, sample.gyro, sample.accel
         if type(stamp) is not int or type(gyro) is not list or type(accel) is not list:
             return None
@@ -580,7 +598,7 @@ class RollFilter:
         if stamp < 0 or (last is not None and stamp <= last):
             return None
         dt_ns = stamp - self._stamp
-        stats = self._step_stats()
+        stats = self._stats_ready or self._step_stats()
         if dt_ns > self._max_gap_ns or stats is None:
             return None
         rm1, rm2, am1, am2 = stats
@@ -591,7 +609,8 @@ class RollFilter:
         if status != imu_step.OK:
             return None
         self._last_fy = ay
-        return self._compiled_done(stamp, dt_ns, nis_g, nis_a)
+        self._compiled_done(stamp, dt_ns, nis_g, nis_a)
+        return nis_g, nis_a
 
     def _step_stats(self) -> Optional[tuple]:
         """(rate mean, rate mean square, accel mean, accel mean square) the compiled IMU step
@@ -612,7 +631,7 @@ class RollFilter:
         am1, am2 = adaptive['accel'] if accel_on else (self._no_stats, self._no_stats)
         return rm1, rm2, am1, am2
 
-    def _compiled_done(self, stamp, dt_ns, nis_g, nis_a) -> UpdateResult:
+    def _compiled_done(self, stamp, dt_ns, nis_g, nis_a) -> None:
         """What a compiled IMU step that fused both inputs leaves to count."""
         if dt_ns > 0:
             self._stamp = stamp
@@ -629,7 +648,6 @@ class RollFilter:
         c['gyro_accepted'] += 1
         c['accel_accepted'] += 1
         c['imu_accepted'] += 1
-        return _new(UpdateResult, (True, 'ok', nis_g + nis_a, '', (), {'gyro': nis_g, 'accel': nis_a}))
 
     def _compiled_scalar(self, quantity, name, stamp, value, var, lead) -> Optional[UpdateResult]:
         """The usual CAN value in one compiled call (imu_step.scalar_step); None when it needs the
@@ -649,8 +667,9 @@ class RollFilter:
         self._nis_count[name] += 1
         self._consecutive[name] = 0
         c = self.counters
-        c[f'{name}_streak'] = 0
-        c[f'{name}_accepted'] += 1
+        _, streak, accepted = _SCALAR_INPUT[quantity]
+        c[streak] = 0
+        c[accepted] += 1
         if quantity == 'wheel_speed' and abs(float(x[I_S, 0])) > cfg.slip_report_m_s:
             c['wheel_slip_samples'] += 1
         return _new(UpdateResult, (True, 'ok', nis, '', (), {name: nis}))
@@ -658,11 +677,12 @@ class RollFilter:
     def update_scalar(self, meas: ScalarMeasurement) -> UpdateResult:
         """Validate and fuse one CAN roll, pitch or speed value (see module docstring)."""
         quantity = getattr(meas, 'quantity', None)
-        if not isinstance(quantity, str) or (quantity not in QUANTITIES and quantity not in SPEED_KINDS):
+        keys = _SCALAR_INPUT.get(quantity) if isinstance(quantity, str) else None
+        if keys is None:
             self.counters['can_unknown_invalid'] += 1
             return UpdateResult(False, 'invalid', detail=f'unknown quantity {quantity!r}')
         is_speed = quantity in SPEED_KINDS
-        name = 'can_speed' if is_speed else 'can_' + quantity
+        name = keys[0]
         parsed = self._parse_scalar(meas, quantity)
         if isinstance(parsed, str):
             self.counters[f'{name}_invalid'] += 1

@@ -301,6 +301,8 @@ _VEC3 = struct.Struct('<3d')
 #: velocity (3), its covariance (9), linear acceleration (3), its covariance (9)
 _IMU_BODY = 37 * 8
 _LITTLE = sys.byteorder == 'little'
+#: an ImuSample from all its fields at once, without the named tuple's Python-level constructor
+_new = tuple.__new__
 
 
 def imu_sample_of_cdr(raw):
@@ -316,7 +318,7 @@ def imu_sample_of_cdr(raw):
 def imu_sample_of_fields(fields):
     """``(ImuSample, frame_id)`` of ``imu_fields_of_cdr``'s plain values."""
     stamp, gyro, accel, gyro_cov, accel_cov, frame_id = fields
-    return ImuSample(stamp, gyro, accel, covariance_of_bytes(gyro_cov), covariance_of_bytes(accel_cov)), frame_id
+    return _new(ImuSample, (stamp, gyro, accel, covariance_of_bytes(gyro_cov), covariance_of_bytes(accel_cov))), frame_id
 
 
 def imu_fields_of_cdr(raw):

@@ -109,6 +109,18 @@ class OutputSchedule:
 
     def after_update(self, out) -> list:
         """Messages to publish after ``update_imu`` / ``update_measurement`` returned `out`."""
+        r = out.risk
+        if r.level == self._last_level and r.stop_request == self._last_stop:
+            # the usual step, nothing to announce: the state when its grid point is due
+            if out.source != 'imu':
+                return []
+            self._imu_since_tick = True
+            now, grid = out.clock_ns, self.state_grid
+            if not grid.due(now):
+                return []
+            msgs = [self._state(out)]
+            grid.advance(now)
+            return msgs
         changed, publish_level = self._changes(out)
         now = out.clock_ns
         imu = out.source == 'imu'

@@ -133,7 +133,8 @@ class RiskAssessor:
             return RiskFigures(stamp_ns, '', math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, False,
                                level, 0.0 if stop else self.advice.warning_speed, stop, [fault_reason or 'sensor fault'])
         if self.geo3d is None:
-            return self._planar(stamp_ns, roll, roll_rate, speed, yaw_rate, pitch, long_accel, roll_std)
+            f = float
+            return self.planar(stamp_ns, f(roll), f(roll_rate), f(speed), f(yaw_rate), f(pitch), f(long_accel), f(roll_std))
         roll_rate, pitch_rate = self.confirm.rates(stamp_ns, roll, roll_rate, pitch, pitch_rate)
         roll = self.confirm.judged_roll(roll, roll_std)
         # 3D tipping axis: margins about the axis, E_ROPS from the planar section normal to it
@@ -165,14 +166,14 @@ class RiskAssessor:
                            self._reasons(flags, margin_deg, ttr, ratio, ttp, safe), math.degrees(tilt_rate), ttp,
                            safe, ltr)
 
-    def _planar(self, stamp_ns, roll, roll_rate, speed, yaw_rate, pitch, long_accel, roll_std) -> RiskFigures:
-        """The planar tipping line's step in one compiled call (``risk_step.planar_step``: the same
-        roll trend and figures as the 3D path above, the same ``level_step``, on the same state arrays)."""
-        f = float
+    def planar(self, stamp_ns, roll, roll_rate, speed, yaw_rate, pitch, long_accel, roll_std) -> RiskFigures:
+        """``assess`` of a tractor without a 3D tipping axis (``geo3d`` None), no fault, the
+        figures as Python floats: the planar tipping line's step in one compiled call
+        (``risk_step.planar_step``: the same roll trend and figures as the 3D path above, the
+        same ``level_step``, on the same state arrays)."""
         (sign, tilt_deg, margin_deg, energy_margin, ttr, tilt_rate_deg, e_rops, continuous, ratio, level, vmax, stop,
          ttp, safe, ltr, flags, grow) = risk_step.planar_step(
-            *self._planar_arrays, stamp_ns, f(roll), f(roll_rate), f(speed), f(yaw_rate), f(pitch), f(long_accel),
-            f(roll_std))
+            *self._planar_arrays, stamp_ns, roll, roll_rate, speed, yaw_rate, pitch, long_accel, roll_std)
         if grow:
             self._grow_windows()
         reasons = self._reasons(flags, margin_deg, ttr, ratio, ttp, safe) if flags else []
