@@ -144,7 +144,7 @@ def bench_confirm(settings, ests):
         a = pc()
         cf.rates(e.stamp_ns, e.roll, e.roll_rate, e.pitch, e.pitch_rate)
         cf.judged_roll(e.roll, e.roll_std)
-        cf.time_to_pnr(e.stamp_ns, math.inf)
+        cf.pnr.update(e.stamp_ns, math.inf)          # the persistent-PNR window
         t.append(pc() - a)
     return t
 
