@@ -50,6 +50,18 @@ def stamp_for(kind, clock, last):
             'behind': clock - 10**11, 'negative': -5, 'float': clock + 0.5}.get(kind, clock)
 
 
+def imu_sample(ev, stamp):
+    """The IMU sample of an ('imu', stamp kind, roll, rate, gyro cov, accel cov) event."""
+    _, sk, roll, rate, gcov, acov = ev
+    gyro = [rate, 0.0, 0.0]
+    accel = [0.0, G * math.sin(roll), G * math.cos(roll)]
+    if sk == 'nan':
+        accel[1] = math.nan
+    elif sk == 'saturated':
+        gyro[2] = 40.0
+    return ImuSample(stamp, gyro, accel, gcov, acov)
+
+
 def expand(segs):
     """Segments -> events (dt_ns, kind, ...): IMU at 200 Hz, speed at 20 Hz, a tick every 20 ms."""
     out = []
@@ -142,15 +154,10 @@ def test_monitor_invariants_hold_for_any_input(segs):
         for ev in sub:
             kind = ev[0]
             if kind == 'imu':
-                _, sk, roll, rate, gcov, acov = ev
-                stamp = stamp_for(sk, clock, last_stamp)
-                gyro = [rate, 0.0, 0.0]
-                accel = [0.0, G * math.sin(roll), G * math.cos(roll)]
-                if sk == 'nan':
-                    accel[1] = math.nan
-                elif sk == 'saturated':
-                    gyro[2] = 40.0
-                out = m.update_imu(ImuSample(stamp, gyro, accel, gcov, acov), arrival_ns=clock)
+                stamp = stamp_for(ev[1], clock, last_stamp)
+                sample = imu_sample(ev, stamp)
+                gyro, accel = sample.gyro, sample.accel
+                out = m.update_imu(sample, arrival_ns=clock)
                 sent['imu'] += 1
                 finite = all(math.isfinite(x) for x in gyro + accel)
                 unsaturated = finite and max(abs(x) for x in gyro) < 35.0

@@ -10,14 +10,14 @@ import math
 import pytest
 from hypothesis import HealthCheck, given, settings
 
-from rollover_monitor.estimation.samples import ImuSample, ScalarMeasurement
+from rollover_monitor.estimation.samples import ScalarMeasurement
 from rollover_monitor.monitor import Monitor
 from rollover_monitor.recordings.replay import replay
 from rollover_monitor.settings import build_settings, defaults
 
 from bag_files import files  # noqa: I100 - the tests' own helpers
 from conftest import ROOT
-from test_monitor_fuzz import G, T0, TRACTOR, expand, segments, stamp_for
+from test_monitor_fuzz import T0, TRACTOR, expand, imu_sample, segments, stamp_for
 
 
 def _without_lane(monitor):
@@ -39,14 +39,7 @@ def _state(m):
 def _feed(m, ev, clock, last_stamp):
     kind = ev[0]
     if kind == 'imu':
-        _, sk, roll, rate, gcov, acov = ev
-        gyro = [rate, 0.0, 0.0]
-        accel = [0.0, G * math.sin(roll), G * math.cos(roll)]
-        if sk == 'nan':
-            accel[1] = math.nan
-        elif sk == 'saturated':
-            gyro[2] = 40.0
-        return m.update_imu(ImuSample(stamp_for(sk, clock, last_stamp), gyro, accel, gcov, acov), arrival_ns=clock)
+        return m.update_imu(imu_sample(ev, stamp_for(ev[1], clock, last_stamp)), arrival_ns=clock)
     if kind == 'speed':
         mode = ev[1]
         v = {'nan': math.nan, 'slip': 6.0}.get(mode, 1.0)
