@@ -239,15 +239,15 @@ class Monitor:
         name = _QUANTITY_INPUT.get(quantity, 'slope')
         now = self._arrive(raw_stamp, arrival_ns)
         st = self.inputs[name]
-        s = _stamp_int(raw_stamp)
-        if s is not None:
-            off = s - now
+        stamp_int = _stamp_int(raw_stamp)
+        if stamp_int is not None:
+            off = stamp_int - now
             st.offset_ns = off
             st.offset_min_ns = off if st.offset_min_ns is None else min(st.offset_min_ns, off)
             st.offset_max_ns = off if st.offset_max_ns is None else max(st.offset_max_ns, off)
             if abs(off) > self._window_ns:
                 return self._reject(name, st, now, 'stamp_ahead' if off > 0 else 'stamp_behind', raw_stamp)
-        stamp = now if s is None else s
+        stamp = now if stamp_int is None else stamp_int
         if quantity == 'wheel_speed' and self._ground_speed_fresh(now):
             self._count(name, st, True, 'superseded', stamp, now)
             return self._assess(stamp, now, name, True, 'superseded', [])
@@ -256,8 +256,8 @@ class Monitor:
         # CAN values are stamped on the node clock; the filter runs on the IMU's stamps: place
         # the value on the IMU's time line by the IMU's current stamp offset.
         imu_off = self._imu_offset_ns
-        if imu_off and s is not None and s + imu_off >= 0:
-            meas = _new(ScalarMeasurement, (s + imu_off, quantity, meas.value, getattr(meas, 'variance', None)))
+        if imu_off and stamp_int is not None and stamp_int + imu_off >= 0:
+            meas = _new(ScalarMeasurement, (stamp_int + imu_off, quantity, meas.value, getattr(meas, 'variance', None)))
         res = self.filter.update_scalar(meas)
         if res.accepted and ground:
             self._last_ground_speed_ns = now
@@ -433,9 +433,7 @@ class Monitor:
         if fault:
             risk = assessor.assess(now, 0.0, 0.0, 0.0, 0.0, fault=True, fault_reason=fault)
         elif assessor.geo3d is None:        # the planar tipping line: its step straight away
-            rr, p, a = est.roll_angle_rate, est.pitch, est.long_accel
-            risk = assessor.planar(now, est.roll, rr if math.isfinite(rr) else est.roll_rate, est.speed, est.yaw_rate,
-                                   p if math.isfinite(p) else 0.0, a if math.isfinite(a) else 0.0, est.roll_std)
+            risk = assessor.planar(now, *_planar_args(est))
         else:
             risk = assessor.assess(now, *_risk_args(est))
         if old is not None and risk.level != old:
@@ -588,14 +586,20 @@ _RISK_ARGS = ('roll', 'roll_rate', 'speed', 'yaw_rate', 'fault', 'fault_reason',
               'long_accel', 'roll_std', 'speed_std')     # RiskAssessor.assess's order, after the stamp
 
 
+def _planar_args(est: Estimate) -> tuple:
+    """The arguments of ``RiskAssessor.planar`` (after the stamp) from an initialised estimate:
+    the Euler roll rate where finite, unknown pitch terms as 0."""
+    rr, p, a = est.roll_angle_rate, est.pitch, est.long_accel
+    return (est.roll, rr if math.isfinite(rr) else est.roll_rate, est.speed, est.yaw_rate,
+            p if math.isfinite(p) else 0.0, a if math.isfinite(a) else 0.0, est.roll_std)
+
+
 def _risk_args(est: Estimate) -> tuple:
     """The positional arguments of ``RiskAssessor.assess`` (after the stamp) from an initialised
-    estimate: the Euler roll rate where finite, unknown pitch terms as 0, no fault."""
-    rr = est.roll_angle_rate
-    p, q, a = est.pitch, est.pitch_rate, est.long_accel
-    return (est.roll, rr if math.isfinite(rr) else est.roll_rate, est.speed, est.yaw_rate, False, '',
-            p if math.isfinite(p) else 0.0, q if math.isfinite(q) else 0.0, a if math.isfinite(a) else 0.0,
-            est.roll_std, est.speed_std)
+    estimate: those of ``_planar_args``, the pitch rate (0 when unknown) and no fault."""
+    roll, rr, v, r, p, a, roll_std = _planar_args(est)
+    q = est.pitch_rate
+    return roll, rr, v, r, False, '', p, q if math.isfinite(q) else 0.0, a, roll_std, est.speed_std
 
 
 def risk_inputs(est: Estimate) -> dict:

@@ -164,9 +164,15 @@ _RECOVERY_STATES = {
 _MIN_COS_PITCH = 1e-3
 _SCALAR_KIND = {'roll': imu_step.ROLL, 'pitch': imu_step.PITCH, 'wheel_speed': imu_step.WHEEL_SPEED,
                 'speed': imu_step.SPEED, 'ground_speed': imu_step.SPEED}
-#: the fused input of each CAN quantity, and its counters' names: (input, '<input>_streak', '<input>_accepted')
-_SCALAR_INPUT = {q: (n, f'{n}_streak', f'{n}_accepted')
-                 for q in (*QUANTITIES, *SPEED_KINDS) for n in ('can_speed' if q in SPEED_KINDS else 'can_' + q,)}
+
+
+def _scalar_input(quantity: str) -> tuple:
+    """The fused input of a CAN quantity and its counters' names: (input, '<input>_streak', '<input>_accepted')."""
+    name = 'can_speed' if quantity in SPEED_KINDS else 'can_' + quantity
+    return name, f'{name}_streak', f'{name}_accepted'
+
+
+_SCALAR_INPUT = {q: _scalar_input(q) for q in (*QUANTITIES, *SPEED_KINDS)}
 
 
 _NO_PARTS = MappingProxyType({})
@@ -457,10 +463,9 @@ class RollFilter:
 
     def update_imu(self, sample: ImuSample) -> UpdateResult:
         """Validate, (re)initialise or predict to ``sample.stamp_ns``, fuse gyro and accel."""
-        if self._initialised and self.compiled_step and not self.reference_update and type(sample) is ImuSample:
-            nis = self._values_step(sample)
-            if nis is not None:
-                return _fused(*nis)
+        nis = self._values_step(sample)
+        if nis is not None:
+            return _fused(*nis)
         parsed = self._parse_imu(sample)
         if isinstance(parsed, str):
             self.counters['imu_invalid'] += 1
@@ -569,8 +574,7 @@ class RollFilter:
         filter fused `sample` in one compiled call (``_values_step``: checked, fused, counted,
         as ``update_imu`` would with the result 'ok', both inputs fused, none gated); False, with
         nothing changed, for any other sample (then ``update_imu`` takes it)."""
-        return (self._initialised and self.compiled_step and not self.reference_update and type(sample) is ImuSample
-                and self._values_step(sample) is not None)
+        return self._values_step(sample) is not None
 
     def _values_step(self, sample: ImuSample) -> Optional[tuple]:
         """The usual sample of an initialised filter in one compiled call, from the shells' form
@@ -580,6 +584,8 @@ class RollFilter:
         compiled call declines (an invalid reading, a gate, a fault); then nothing has changed
         and the full path takes the sample: it validates, counts and explains as before.
         Returns the (gyro, accel) NIS of a fused sample."""
+        if not self._initialised or not self.compiled_step or self.reference_update or type(sample) is not ImuSample:
+            return None
         stamp, gyro, accel = sample.stamp_ns, sample.gyro, sample.accel
         if type(stamp) is not int or type(gyro) is not list or type(accel) is not list:
             return None
