@@ -171,10 +171,10 @@ def test_kernel_is_compiled_when_a_filter_is_built():
                                                         kernel.projected_variance, kernel.all_finite,
                                                         imu_step.imu_step, imu_step.imu_step_into,
                                                         imu_step.imu_values_step, imu_step.estimate_values,
-                                                        imu_step.scalar_step)}
+                                                        imu_step.scalar_step, imu_step.scalar_step_into)}
     assert all(compiled.values()), compiled
     kernels = (kernel.innovation, kernel.joseph_update, imu_step.imu_step, imu_step.imu_step_into,
-               imu_step.imu_values_step, imu_step.estimate_values, imu_step.scalar_step,
+               imu_step.imu_values_step, imu_step.estimate_values, imu_step.scalar_step, imu_step.scalar_step_into,
                imu_step.transition, imu_step.process_noise, imu_step.accel_model, imu_step.scalar_model)
     before = {f.__name__: len(f.signatures) for f in kernels}
     f = RollFilter()
@@ -182,3 +182,27 @@ def test_kernel_is_compiled_when_a_filter_is_built():
         f.update_imu(s) if hasattr(s, 'gyro') else f.update_scalar(s)
     assert f.compiled_steps > 0
     assert {fn.__name__: len(fn.signatures) for fn in kernels} == before
+
+
+@pytest.mark.parametrize('kind', [imu_step.ROLL, imu_step.PITCH, imu_step.SPEED, imu_step.WHEEL_SPEED])
+@pytest.mark.parametrize('z', [0.05, 40.0, math.nan])        # usual, far outside the gate, not finite
+def test_scalar_step_into_writes_what_scalar_step_returns(kind, z):
+    """The CAN step the filter calls writes the state in place: on OK exactly the arrays
+    ``scalar_step`` returns, on FALLBACK nothing (the filter's Python path then takes the value)."""
+    rng = np.random.default_rng(7 + kind)
+    n = imu_step._N
+    x = rng.normal(0.0, 0.1, (n, 1))
+    a = rng.normal(0.0, 0.05, (n, n))
+    P = a @ a.T + 1e-3 * np.eye(n)
+    args = (kind, z, 1e-4, 0.005, 0.01, 1.0, 1.0, 1e-3, np.full(6, 0.01), np.zeros(3), np.full(n, 1e6), 9.80665,
+            True, False, 0.2, 0.1, 0.1, 3.8)
+    status, nis, xn, Pn = imu_step.scalar_step(x.copy(), P.copy(), *args)
+    x_in, P_in = x.copy(), P.copy()
+    status_in, nis_in = imu_step.scalar_step_into(x_in, P_in, *args)
+    assert status_in == status and (nis_in == nis or (math.isnan(nis) and math.isnan(nis_in)))
+    if status == imu_step.OK:
+        assert np.array_equal(x_in, xn) and np.array_equal(P_in, Pn)
+        assert not np.array_equal(x_in, x)
+    else:
+        assert np.array_equal(x_in, x) and np.array_equal(P_in, P)
+    assert (status == imu_step.OK) == (z == 0.05)

@@ -656,15 +656,16 @@ class RollFilter:
         c['imu_accepted'] += 1
 
     def _compiled_scalar(self, quantity, name, stamp, value, var, lead) -> Optional[UpdateResult]:
-        """The usual CAN value in one compiled call (imu_step.scalar_step); None when it needs the
-        Python path (gated, not finite), and then nothing has changed."""
+        """The usual CAN value in one compiled call (imu_step.scalar_step_into: the state written in
+        place, as the IMU step does); None when it needs the Python path (gated, not finite), and
+        then nothing has changed."""
         cfg, ekf = self._cfg, self._ekf
-        status, nis, x, P = imu_step.scalar_step(
-            ekf.x, ekf.P, _SCALAR_KIND[quantity], float(value), float(var), lead * 1e-9 if lead > 0 else 0.0,
+        x = ekf.x
+        status, nis = imu_step.scalar_step_into(
+            x, ekf.P, _SCALAR_KIND[quantity], float(value), float(var), lead * 1e-9 if lead > 0 else 0.0,
             *self._predict_consts, self._rate_psd_extra, _VAR_CAP, *self._can_consts, float(self._gate_nis[1]))
         if status != imu_step.OK:
             return None
-        ekf.x, ekf.P = x, P
         if lead > 0:
             self._stamp = stamp
         self._last_scalar[quantity] = stamp

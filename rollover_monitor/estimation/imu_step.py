@@ -22,7 +22,8 @@ in the one call, with no array built in Python for them. ``estimate_values`` giv
 estimate's derived figures (``RollFilter.state``).
 
 A CAN value that passes its gate takes ``scalar_step`` the same way (predict to its stamp, its
-measurement model with the inclinometer's lag or the wheel's slip, gate, update).
+measurement model with the inclinometer's lag or the wheel's slip, gate, update); ``RollFilter``
+calls it as ``scalar_step_into``, which writes the state in place as ``imu_step_into`` does.
 
 The node and the replay both run them (both through ``RollFilter``). ``RollFilter.compiled_step =
 False`` runs the Python orchestration instead; ``test/test_filter_update.py`` shows the two equal within
@@ -381,6 +382,21 @@ def scalar_step(x, P, kind, z, var, lead_s, max_step, long_tau, slip_tau, min_co
     return OK, nis, xn, Pn
 
 
+@njit(cache=True)
+def scalar_step_into(x, P, kind, z, var, lead_s, max_step, long_tau, slip_tau, min_cos, psd, extra, var_cap,
+                     g, centripetal, compensated, lag, slip_turn_gain, slip_slope_gain, gate_nis):
+    """``scalar_step`` with the new state written into `x` and `P` on ``OK`` (nothing written on
+    ``FALLBACK``). Returns ``(status, nis)``: a compiled call that hands arrays back boxes each of
+    them through a Python-level call (about 2 us per array here), which the CAN step no longer pays."""
+    status, nis, xn, Pn = scalar_step(x, P, kind, z, var, lead_s, max_step, long_tau, slip_tau, min_cos, psd,
+                                      extra, var_cap, g, centripetal, compensated, lag, slip_turn_gain,
+                                      slip_slope_gain, gate_nis)
+    if status == OK:
+        x[:, :] = xn
+        P[:, :] = Pn
+    return status, nis
+
+
 _warm = False
 
 
@@ -409,4 +425,6 @@ def warm_up() -> None:
     for kind in (ROLL, PITCH, SPEED, WHEEL_SPEED):
         scalar_step(np.zeros((_N, 1)), np.eye(_N), kind, 0.0, 1e-4, 0.005, 0.01, 1.0, 1.0, 1e-3, np.full(6, 0.01),
                     z3.copy(), np.full(_N, 1e6), 9.80665, True, False, 0.2, 0.1, 0.1, 3.8)
+        scalar_step_into(np.zeros((_N, 1)), np.eye(_N), kind, 0.0, 1e-4, 0.005, 0.01, 1.0, 1.0, 1e-3,
+                         np.full(6, 0.01), z3.copy(), np.full(_N, 1e6), 9.80665, True, False, 0.2, 0.1, 0.1, 3.8)
     _warm = True
