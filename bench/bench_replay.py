@@ -24,6 +24,13 @@ seconds, the wall seconds of its reading thread (paced by the replay), its write
 its report; ``ReplayResult.helper``) are listed apart, beside the replay's time, not inside it. The CPU ratio counts the CPU seconds
 of the replay's process, the helper's and its figure child's.
 
+Then the bound of everything but the monitor: the monitor's steps of one more replay are
+captured (each ``Pipeline.imu`` / ``measurement`` / ``tick`` result, in order) and given
+ready-made to three more replays, each after a ceiling of its own: the reading, the
+conversions, the loop, the output bag and the report, with a monitor that costs nothing. No
+replay's monitor can beat it, so the floor is out of reach of any monitor when this ratio is
+near it.
+
 Last, the cost of reading one IMU message both ways over every IMU message of the bag: straight
 from its bytes (``bagmsg.imu_sample_of_cdr``, the replay's path) and with rosbags' deserialiser
 and ``conversions.imu_sample``.
@@ -55,6 +62,7 @@ from rosbags.highlevel import AnyReader  # noqa: E402
 
 from rollover_monitor.monitor import Monitor  # noqa: E402
 from rollover_monitor.paths import default_tractor_file  # noqa: E402
+from rollover_monitor.pipeline import Pipeline  # noqa: E402
 from rollover_monitor.recordings import bagmsg, synthetic  # noqa: E402
 from rollover_monitor.recordings import replay as replay_mod  # noqa: E402
 from rollover_monitor.recordings.bag import BagWriter  # noqa: E402
@@ -127,6 +135,47 @@ def imu_read_costs(path):
             conversions.imu_sample(r.deserialize(raw, 'sensor_msgs/msg/Imu'))
         t2 = perf()
     return (t1 - t0) / len(raws) * 1e6, (t2 - t1) / len(raws) * 1e6, len(raws)
+
+
+def ready_made_bound(bag, tmp, tractor, writer_process, rounds=3):
+    """The replay with every monitor step given ready-made (captured from a replay first), each
+    round after its own ceiling; prints the rounds and the median ratio."""
+    names = ('imu', 'measurement', 'tick')
+    real = {n: getattr(Pipeline, n) for n in names}
+    steps = []
+
+    def capturing(fn):
+        def step(self, *a, **k):
+            s = fn(self, *a, **k)
+            steps.append(s)
+            return s
+        return step
+
+    def given(self, *a, **k):
+        return next(self._given)
+
+    try:
+        for n in names:
+            setattr(Pipeline, n, capturing(real[n]))
+        replay_mod.replay(bag, tmp / 'captured', tractor=tractor, writer_process=writer_process)
+        for n in names:
+            setattr(Pipeline, n, given)
+        ratios = []
+        for k in range(rounds):
+            n_ceil, t_ceil, _cpu = ceiling(bag)
+            Pipeline._given = iter(steps)
+            t0 = time.perf_counter()
+            res = replay_mod.replay(bag, tmp / f'ready_made{k}', tractor=tractor, writer_process=writer_process)
+            t = time.perf_counter() - t0
+            ratios.append((res.messages / t) / (n_ceil / t_ceil))
+            print(f'  ready-made round {k + 1}: ceiling {t_ceil:.2f} s, replay {t:.2f} s: ratio {ratios[-1]:.3f}')
+    finally:
+        for n in names:
+            setattr(Pipeline, n, real[n])
+        Pipeline._given = None
+    med = sorted(ratios)[len(ratios) // 2]
+    print(f'the bound without the monitor (its {len(steps):,} steps given ready-made), median of {rounds} rounds: '
+          f'ratio {med:.3f}')
 
 
 def _bag_messages(path):
@@ -265,6 +314,7 @@ def main(argv=None) -> int:
               f'{tm.n["monitor: estimator + risk"]:,} steps incl. {res.summary["ticks"]:,} ticks)')
         print('monitor step / ceiling read per message (median round): {:.1f}x'.format(
             (mon / tm.n['monitor: estimator + risk']) / (1.0 / med['rate_ceil'])))
+        ready_made_bound(bag, Path(tmp), tractor, writer_process)
         fast, slow, n = imu_read_costs(bag)
         print(f'an IMU message read from its bytes {fast:.1f} us, with rosbags\' deserialiser + the conversion '
               f'{slow:.1f} us ({n:,} messages, both ways)')
