@@ -387,7 +387,8 @@ def scalar_step_into(x, P, kind, z, var, lead_s, max_step, long_tau, slip_tau, m
                      g, centripetal, compensated, lag, slip_turn_gain, slip_slope_gain, gate_nis):
     """``scalar_step`` with the new state written into `x` and `P` on ``OK`` (nothing written on
     ``FALLBACK``). Returns ``(status, nis)``: a compiled call that hands arrays back boxes each of
-    them through a Python-level call (about 2 us per array here), which the CAN step no longer pays."""
+    them through a Python-level call, which the CAN step no longer pays (0.6-1.5 us of a 3.8-4.8 us
+    call, timed in a loop from Python)."""
     status, nis, xn, Pn = scalar_step(x, P, kind, z, var, lead_s, max_step, long_tau, slip_tau, min_cos, psd,
                                       extra, var_cap, g, centripetal, compensated, lag, slip_turn_gain,
                                       slip_slope_gain, gate_nis)
