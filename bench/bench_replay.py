@@ -143,6 +143,7 @@ def ready_made_bound(bag, tmp, tractor, writer_process, rounds=3):
     names = ('imu', 'measurement', 'tick')
     real = {n: getattr(Pipeline, n) for n in names}
     steps = []
+    given_steps = iter(())
 
     def capturing(fn):
         def step(self, *a, **k):
@@ -152,7 +153,7 @@ def ready_made_bound(bag, tmp, tractor, writer_process, rounds=3):
         return step
 
     def given(self, *a, **k):
-        return next(self._given)
+        return next(given_steps)
 
     try:
         for n in names:
@@ -163,7 +164,7 @@ def ready_made_bound(bag, tmp, tractor, writer_process, rounds=3):
         ratios = []
         for k in range(rounds):
             n_ceil, t_ceil, _cpu = ceiling(bag)
-            Pipeline._given = iter(steps)
+            given_steps = iter(steps)
             t0 = time.perf_counter()
             res = replay_mod.replay(bag, tmp / f'ready_made{k}', tractor=tractor, writer_process=writer_process)
             t = time.perf_counter() - t0
@@ -172,7 +173,6 @@ def ready_made_bound(bag, tmp, tractor, writer_process, rounds=3):
     finally:
         for n in names:
             setattr(Pipeline, n, real[n])
-        Pipeline._given = None
     med = sorted(ratios)[len(ratios) // 2]
     print(f'the bound without the monitor (its {len(steps):,} steps given ready-made), median of {rounds} rounds: '
           f'ratio {med:.3f}')
